@@ -93,6 +93,19 @@ identification:
   # model's gravity) | model: start with the springs already carrying the model's hold
   # torque (settles at once; only shows the flexible model's rest state equals G(q)).
   hold_start: unloaded
+  # Gear experiments, as the datasheet measures (ur5_hd/identification/stiffness.py,
+  # transmission.py). Stiffness: input locked, a torque applied at the output, one loop
+  # 0 -> +T -> -T -> +T per size with T = TR (all three regions) and T = TN (hysteresis loss
+  # and lost motion), the torque ramped (no steps) along T sin(5 pi/2 u), u a quintic
+  # smoothstep of t / stiffness_loop_time.
+  stiffness_loop_time: {value: 2.0, unit: s, source: "design choice: quasi-static (halving the rate changes the read-back K by < 0.01 %)"}
+  stiffness_output_inertia: {value: 1.0e-4, unit: kg m^2, source: "design choice: a light output flange; its resonance on K1 (1.1-2 kHz) lies far above the loop's rate"}
+  lost_motion_torque: {value: 0.04, unit: "1", source: "datasheet Table 21: lost motion at about +-4 % of the rated torque TN"}
+  # Transmission error: input driven through one output turn at constant speed, output
+  # unloaded; error = output angle - q_w / N.
+  transmission_turn_time: {value: 4.0, unit: s, source: "design choice: slow (the error's twice-per-wave-generator-turn component at 50 Hz lies far below the unloaded output's resonance, >= 1.1 kHz)"}
+  transmission_ramp_time: {value: 0.5, unit: s, source: "design choice: smooth start to the constant speed"}
+  transmission_output_inertia: {value: 1.0e-4, unit: kg m^2, source: "design choice: unloaded output (flange only)"}
   # J_i handed to the controller: protocol_average (the report's choice) | least_squares
   # (diagonal of the fitted M(q0)) | model (diagonal of MuJoCo's exact M(q0)).
   inertia_source: protocol_average

@@ -54,8 +54,9 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_args(p)
     p.set_defaults(handler="ur5_hd.ik:cli_ik")
 
-    p = sub.add_parser("identify", help="identification experiments (inertia, gravity)")
-    p.add_argument("experiment", choices=["inertia", "gravity"])
+    p = sub.add_parser("identify", help="identification experiments (inertia, gravity; the "
+                                        "gears' stiffness and transmission error)")
+    p.add_argument("experiment", choices=["inertia", "gravity", "stiffness", "transmission"])
     _scenario_args(p)
     p.set_defaults(handler="ur5_hd.identification:cli_identify")
 

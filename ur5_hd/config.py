@@ -572,7 +572,17 @@ class IdentificationConfig:
     averaged over the last ``hold_read_window`` [s]. Each hold starts with the springs
     carrying the model's hold torque (``hold_start: model``, settles at once) or unloaded
     (``unloaded``: the arm is released and the controller must find the torque; needs
-    ``hold_time`` of about 1 s)."""
+    ``hold_time`` of about 1 s).
+
+    Stiffness (the datasheet's measurement, :mod:`ur5_hd.identification.stiffness`): each
+    gear size on a drive rig with its input locked and a torque applied at the output (an
+    output of inertia ``stiffness_output_inertia`` [kg m^2]), taken through one loop 0 -> +T
+    -> -T -> +T in ``stiffness_loop_time`` [s]; lost motion is read at
+    +-``lost_motion_torque`` [1] times the rated torque TN. Transmission error
+    (:mod:`ur5_hd.identification.transmission`): the input driven by the rig's drive
+    controller through one output turn at constant speed in ``transmission_turn_time`` [s]
+    (after a smooth start over ``transmission_ramp_time`` [s]) with the output unloaded (its
+    inertia ``transmission_output_inertia`` [kg m^2])."""
 
     q0_deg: Annotated[Vec6, Unit("deg")]
     slopes: Annotated[tuple[Vec6, ...], Unit("rad/s^2")]
@@ -587,6 +597,12 @@ class IdentificationConfig:
     hold_read_window: Annotated[float, Unit("s")]
     hold_integral_bandwidth: Annotated[float, Unit("Hz")]
     hold_start: Literal["model", "unloaded"]
+    stiffness_loop_time: Annotated[float, Unit("s")]
+    stiffness_output_inertia: Annotated[float, Unit("kg m^2")]
+    lost_motion_torque: Annotated[float, Unit("1")]
+    transmission_turn_time: Annotated[float, Unit("s")]
+    transmission_ramp_time: Annotated[float, Unit("s")]
+    transmission_output_inertia: Annotated[float, Unit("kg m^2")]
     inertia_source: Literal["protocol_average", "least_squares", "model"] = "protocol_average"
 
     def __post_init__(self):
@@ -597,7 +613,10 @@ class IdentificationConfig:
                 raise ConfigError(f"slopes.value[{e}]", row, "a combination with a non-zero slope")
         for name in ("measure_time", "measure_window", "fit_duration", "drive_bandwidth",
                      "drive_damping", "hold_time", "hold_read_window",
-                     "hold_integral_bandwidth"):
+                     "hold_integral_bandwidth", "stiffness_loop_time",
+                     "stiffness_output_inertia", "lost_motion_torque",
+                     "transmission_turn_time", "transmission_ramp_time",
+                     "transmission_output_inertia"):
             v.positive(f"{name}.value", getattr(self, name))
         if self.measure_window > self.measure_time:
             raise ConfigError("measure_window.value", self.measure_window,
@@ -607,6 +626,9 @@ class IdentificationConfig:
                               f"a window <= hold_time = {self.hold_time} s")
         if self.hold_samples < 1:
             raise ConfigError("hold_samples", self.hold_samples, "an integer >= 1")
+        if not self.lost_motion_torque < 1:
+            raise ConfigError("lost_motion_torque.value", self.lost_motion_torque,
+                              "a fraction of the rated torque TN, 0 < x < 1")
 
     @property
     def q0(self) -> np.ndarray:

@@ -266,7 +266,8 @@ def _add_coulomb_offset(spec: mujoco.MjSpec, robot: RobotConfig, i: int) -> None
 
 
 def build_drive_rig(robot: RobotConfig, joint: int, load_inertia: float, *,
-                    spring_damping: float = 0.0) -> mujoco.MjModel:
+                    spring_damping: float = 0.0, lock_input: bool = False,
+                    output_torque: bool = False) -> mujoco.MjModel:
     """One harmonic drive of the arm on a fixed base driving a load (a test and study rig).
 
     Joint ``joint`` (0-based) is built by the same code as in :func:`build_spec` (same names
@@ -275,6 +276,15 @@ def build_drive_rig(robot: RobotConfig, joint: int, load_inertia: float, *,
     the body ``load`` whose inertia about that axis is ``load_inertia`` [kg m^2] (centre of
     mass on the axis, no gravity). ``spring_damping`` [Nm s/rad] is an optional viscous
     damper on the torsion (not part of the arm; used to settle static tests).
+    ``lock_input`` holds the wave generator at its zero angle (the datasheet's stiffness
+    measurement: input locked, torque applied at the output) by a joint equality on
+    ``motor{j}`` with the friction constraint's stiff time constant and impedance (its
+    violation under TR is ~1e-10 rad, far below any torsion read on the rig).
+    ``output_torque`` adds the actuator ``output_torque``: an external torque [Nm] on the
+    load about the rotor axis (site ``output``), the integral of its control [Nm/s]
+    (``dyntype="integrator"``): a torque ramped between the control periods' samples, so a
+    quasi-static torque loop excites no ringing of the undamped load at each sample (a held
+    torque would step every period). Its activation ``data.act`` is the applied torque.
     """
     from ur5_hd.errors import ModelError
 
@@ -294,6 +304,23 @@ def build_drive_rig(robot: RobotConfig, joint: int, load_inertia: float, *,
     spec.joint(f"spring{joint + 1}").damping = [spring_damping, 0, 0]
     _add_motor_actuator(spec, robot, joint)
     _add_coulomb_offset(spec, robot, joint)
+    if lock_input:
+        lock = spec.add_equality(name=f"lock_motor{joint + 1}")
+        lock.type = mujoco.mjtEq.mjEQ_JOINT
+        lock.objtype = mujoco.mjtObj.mjOBJ_JOINT
+        lock.name1 = f"motor{joint + 1}"
+        lock.data[:5] = [0.0, 0.0, 0.0, 0.0, 0.0]          # motor angle = 0 (no polynomial)
+        imp = ph.friction_solimp_impedance
+        lock.solref = [ph.friction_solref_timeconst, 1.0]
+        lock.solimp = [imp, imp, 0.001, 0.5, 2.0]
+    if output_torque:
+        load.add_site(name="output", pos=[0, 0, 0], size=[0.005, 0, 0], group=4)
+        act = spec.add_actuator(name="output_torque", target="output",
+                                trntype=mujoco.mjtTrn.mjTRN_SITE)
+        act.gear = [0, 0, 0, 0, 0, 1.0]                     # torque about the site's z = axis
+        act.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR
+        act.gainprm = [1.0] + [0.0] * 9
+        act.biastype = mujoco.mjtBias.mjBIAS_NONE
     return spec.compile()
 
 

@@ -1,8 +1,11 @@
-"""``ur5-hd identify inertia|gravity``: run an experiment and write its files.
+"""``ur5-hd identify inertia|gravity|stiffness|transmission``: run an experiment and write
+its files.
 
-Both experiments write into one identify folder (default ``runs/identify-<scenario name>``),
-each adding its own files: inertia.csv + inertia.npz, gravity.npz. The folder is checked
-before the experiment runs; ``--overwrite`` replaces only the experiment's own files.
+Every experiment writes into one identify folder (default ``runs/identify-<scenario name>``),
+each adding its own files: inertia.csv + inertia.npz, gravity.npz, stiffness.npz +
+stiffness.png (the torque-torsion loops, like the seed's Figure 8), transmission.npz +
+transmission.png. The folder is checked before the experiment runs; ``--overwrite``
+replaces only the experiment's own files.
 """
 
 from __future__ import annotations
@@ -13,7 +16,9 @@ from ur5_hd.config import load_scenario
 from ur5_hd.io import check_shared_dir, prepare_shared_dir
 
 #: Files each experiment writes into the identify folder.
-FILES = {"inertia": ("inertia.csv", "inertia.npz"), "gravity": ("gravity.npz",)}
+FILES = {"inertia": ("inertia.csv", "inertia.npz"), "gravity": ("gravity.npz",),
+         "stiffness": ("stiffness.npz", "stiffness.png"),
+         "transmission": ("transmission.npz", "transmission.png")}
 KIND = "identify"
 
 
@@ -23,7 +28,7 @@ def default_out(config) -> Path:
 
 
 def cli_identify(args) -> int:
-    """CLI handler: ``args.experiment`` in {inertia, gravity}; adds its files to the identify
+    """CLI handler: ``args.experiment`` in :data:`FILES`; adds its files to the identify
     folder ``args.out`` (default :func:`default_out`), prints the summary."""
     from ur5_hd.identification import gravity, inertia
 
@@ -37,6 +42,8 @@ def cli_identify(args) -> int:
         directory = prepare_shared_dir(out, KIND, files, args.overwrite)
         written = inertia.write_inertia(directory, result)
         text = inertia.summary(result)
+    elif args.experiment in ("stiffness", "transmission"):
+        return _gear_experiment(args, config, out, files, use_cache)
     else:
         from ur5_hd.ik import solve_trajectory
 
@@ -47,4 +54,27 @@ def cli_identify(args) -> int:
         text = gravity.summary(result, config.identification.hold_start)
     print(text)
     print("wrote " + ", ".join(str(f) for f in written))
+    return 0
+
+
+def _gear_experiment(args, config, out: Path, files: tuple[str, ...], use_cache: bool) -> int:
+    """``identify stiffness|transmission``: the experiment's npz and its figure."""
+    from matplotlib import rc_context
+
+    from ur5_hd.identification import stiffness, transmission
+    from ur5_hd.outputs import plots
+
+    mod = stiffness if args.experiment == "stiffness" else transmission
+    run = (stiffness.identify_stiffness if mod is stiffness
+           else transmission.identify_transmission)
+    arrays = run(config, use_cache=use_cache, quiet=args.quiet)
+    directory = prepare_shared_dir(out, KIND, files, args.overwrite)
+    write = stiffness.write_stiffness if mod is stiffness else transmission.write_transmission
+    npz = write(directory, arrays)
+    draw = plots.fig_stiffness if mod is stiffness else plots.fig_transmission
+    with rc_context(plots.RC):
+        png = plots.save_figure(draw(arrays, config.robot, plots.Style.of(config.output)),
+                                directory / files[1])
+    print(mod.summary(arrays, config.robot))
+    print(f"wrote {npz}, {png}")
     return 0

@@ -48,7 +48,7 @@ ALGORITHM = "gravity-2"
 #: experiment's settings and the choice of J_i; tests/test_identification.py checks the
 #: result is unchanged when they change); every other field is in the key
 KEY_EXCLUDES = ("q0_deg", "slopes", "report_average", "measure_time", "measure_window",
-                "fit_duration", "inertia_source")
+                "fit_duration", "inertia_source") + rig.GEAR_EXPERIMENT_FIELDS
 
 
 class GravityResult(NamedTuple):

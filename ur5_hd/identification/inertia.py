@@ -46,7 +46,7 @@ ALGORITHM = "inertia-2"
 #: among the results, and the gravity experiment's settings; tests/test_identification.py
 #: checks the result is unchanged when they change); every other field is in the key
 KEY_EXCLUDES = ("inertia_source", "hold_samples", "hold_time", "hold_read_window",
-                "hold_integral_bandwidth", "hold_start")
+                "hold_integral_bandwidth", "hold_start") + rig.GEAR_EXPERIMENT_FIELDS
 
 
 class InertiaResult(NamedTuple):

@@ -74,6 +74,12 @@ class Reading(NamedTuple):
     dq: np.ndarray
 
 
+#: identification fields of the gear experiments (stiffness, transmission error) alone: the
+#: inertia and gravity results do not depend on them (their cache keys leave them out)
+GEAR_EXPERIMENT_FIELDS = ("stiffness_loop_time", "stiffness_output_inertia",
+                          "lost_motion_torque", "transmission_turn_time",
+                          "transmission_ramp_time", "transmission_output_inertia")
+
 _UNSTABLE_IDX = np.array([int(w) for w in UNSTABLE_WARNINGS])
 #: a flexspline torque above this multiple of the largest momentary peak torque TM of the
 #: arm's gears is no result of a working experiment (the gear would break): divergence

@@ -482,6 +482,102 @@ def fig_inertia_table(table: InertiaTable, style: Style = Style()) -> Figure:
     return fig
 
 
+# ---- gear experiments (stiffness.npz, transmission.npz) ---------------------------------
+
+_ARCMIN = np.pi / (180 * 60)  # rad per arcminute
+
+
+def _sizes(robot) -> list[tuple[str, str]]:
+    """(size key, gear name) of the robot's gear sizes, in joint order."""
+    from ur5_hd.identification.stiffness import gear_joints, size_key
+
+    return [(size_key(g), g) for g in gear_joints(robot)]
+
+
+def fig_stiffness(arrays: dict, robot, style: Style = Style()) -> Figure:
+    """Like the seed's Figure 8: output torque [Nm] against torsion [arcmin] per gear size,
+    the TR loop (all three regions, with the datasheet's K1/K2/K3 lines and the region
+    limits +-T1, +-T2) and, zoomed about zero torque, the TN loop with the hysteresis loss
+    (its width at zero torque) and the lost-motion torques +-TL. Titles carry the read-back
+    K1/K2/K3, hysteresis loss and lost motion (``stiffness.npz``)."""
+    from ur5_hd.harmonic_drive import StiffnessCurve
+    from ur5_hd.identification.stiffness import loops_of
+
+    sizes = _sizes(robot)
+    fig = new_figure(style, wspace=0.2, hspace=0.35)
+    axes = fig.subplots(len(sizes), 2, squeeze=False)
+    for (key, name), (ax, az) in zip(sizes, axes):
+        gear = robot.gears[name]
+        peak, rated = loops_of(arrays, key)
+        curve = StiffnessCurve.of(gear)
+        K = arrays[f"K_{key}"]
+        ax.plot(peak.torsion / _ARCMIN, peak.torque, **MEASURED, label="loop to +-TR (simulated)")
+        ax.plot(rated.torsion / _ARCMIN, rated.torque, lw=1.0, color="tab:green",
+                label="loop to +-TN")
+        T = np.linspace(-gear.repeated_peak_torque, gear.repeated_peak_torque, 401)
+        ax.plot(curve.torsion(T) / _ARCMIN, T, **DESIRED, label="datasheet K1/K2/K3 curve")
+        for lim, lab in ((gear.T1, "T1"), (gear.T2, "T2")):
+            for sgn in (1, -1):
+                ax.axhline(sgn * lim, color="0.6", lw=0.7, ls=":")
+            ax.text(0.0, lim, f" {lab}", fontsize="small", va="bottom", color="0.4")
+        ax.set_title(f"{name}: K1/K2/K3 read back " + " / ".join(f"{k:.0f}" for k in K)
+                     + f" Nm/rad (datasheet {gear.K1:g} / {gear.K2:g} / {gear.K3:g})",
+                     fontsize="medium")
+        ax.set_xlabel("torsion (output against locked input) [arcmin]")
+        ax.set_ylabel("output torque [Nm]")
+        ax.legend(fontsize="small", loc="upper left")
+        TL = float(arrays[f"lost_motion_torque_{key}"])
+        zone = np.abs(rated.torque) <= 4 * TL
+        az.plot(rated.torsion[zone] / _ARCMIN, rated.torque[zone], lw=1.2, color="tab:green",
+                marker=".", ms=2, label="loop to +-TN, near zero torque")
+        for sgn in (1, -1):
+            az.axhline(sgn * TL, color="tab:orange", lw=0.8, ls="--",
+                       label="+-TL (lost motion)" if sgn > 0 else None)
+        az.axhline(0.0, color="0.5", lw=0.6)
+        h = float(arrays[f"hysteresis_loss_{key}"]) / _ARCMIN
+        lm = float(arrays[f"lost_motion_{key}"]) / _ARCMIN
+        az.set_title(f"{name}: hysteresis loss {h:.3f} arcmin, lost motion {lm:.3f} arcmin "
+                     f"at +-{TL:.3g} Nm", fontsize="medium")
+        az.set_xlabel("torsion [arcmin]")
+        az.set_ylabel("output torque [Nm]")
+        az.legend(fontsize="small", loc="upper left")
+        for a in (ax, az):
+            a.grid(True, alpha=0.3)
+    fig.suptitle("Torsional stiffness: input locked, torque applied at the output "
+                 "(quasi-static loops 0 -> +T -> -T -> +T)")
+    return fig
+
+
+def fig_transmission(arrays: dict, robot, style: Style = Style()) -> Figure:
+    """Transmission error q - q_w / N [arcmin] per gear size over one output turn (output
+    unloaded, constant slow speed), against the output angle q_w / N [deg]; right: three
+    wave-generator turns of it against the wave-generator angle [deg]
+    (``transmission.npz``)."""
+    sizes = _sizes(robot)
+    fig = new_figure(style, wspace=0.2, hspace=0.35)
+    axes = fig.subplots(len(sizes), 2, squeeze=False)
+    for (key, name), (ax, az) in zip(sizes, axes):
+        N = robot.gears[name].ratio
+        qw = np.asarray(arrays[f"motor_angle_{key}"], float)
+        e = np.asarray(arrays[f"error_{key}"], float)
+        p = float(arrays[f"peak_to_peak_{key}"]) / _ARCMIN
+        ax.plot(np.rad2deg(qw / N), e / _ARCMIN, **MEASURED)
+        ax.set_title(f"{name}: transmission error over one output turn, peak-to-peak "
+                     f"{p:.3f} arcmin", fontsize="medium")
+        ax.set_xlabel("output angle q_w / N [deg]")
+        ax.set_ylabel("q - q_w / N [arcmin]")
+        sel = qw <= qw[0] + 3 * 2 * np.pi
+        az.plot(np.rad2deg(qw[sel] - qw[0]), e[sel] / _ARCMIN, **MEASURED, marker=".", ms=2)
+        az.set_title(f"{name}: the first three wave-generator turns", fontsize="medium")
+        az.set_xlabel("wave-generator angle from the turn's start [deg]")
+        az.set_ylabel("q - q_w / N [arcmin]")
+        for a in (ax, az):
+            a.grid(True, alpha=0.3)
+    _min_span(axes.ravel(), 1e-3)
+    fig.suptitle("Transmission error: output unloaded, one output turn at constant speed")
+    return fig
+
+
 # ---- the run ------------------------------------------------------------------------------
 
 class FigureSpec(NamedTuple):
