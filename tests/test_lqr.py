@@ -349,3 +349,49 @@ def test_feedback_false_does_not_trip_the_gate(moving):
     assert sim.coupled_problems(des.coupled)          # the closed-loop gate would trip
     notes = sim.coupled_notes(des.coupled, feedback=False)
     assert len(notes) == 1 and "not gated" in notes[0]
+
+
+# ---- the gate sees every mode -------------------------------------------------------------
+
+def test_stuck_rotor_mode_is_gated_unless_the_gear_is_lossless(moving, nsub, period):
+    """The default gains tip joint 5's stuck-rotor spring mode over |z| = 1 (the lossless
+    gear has nothing to damp it): with a gear that could damp it that fails the gate; with
+    the lossless gear it is a warning naming the joint, the pole and its growth rate
+    ln |z| / T."""
+    chk = _check_at(moving, [900, 1500, 2100, 2700, 3300], nsub, period)
+    assert (chk.locked_mode_joint == 5).all()
+    assert np.nanmax(chk.locked_mode) > 1.0
+    growth = np.log(np.nanmax(chk.locked_mode)) / period          # [1/s]
+    gated = lqr.stability_gate(chk, lossless=False)
+    assert len(gated.problems) == 1 and "joint 5" in gated.problems[0]
+    lossless = lqr.stability_gate(chk, lossless=True)
+    assert lossless.problems == []
+    assert len(lossless.warnings) == 1
+    w = lossless.warnings[0]
+    assert "joint 5" in w and f"{growth:+.3g} 1/s" in w and f"{np.nanmax(chk.locked_mode):.6f}" in w
+    # the modes the controller acts on and the wrist-3 mode pass either way
+    assert chk.largest_controlled < 1.0 and chk.wrist3_excess <= 0.0
+
+
+def test_the_seed_gear_is_lossless(arm):
+    assert lqr.lossless_gear(arm)
+
+
+def test_design_fails_on_an_unstable_stuck_rotor_mode_of_a_damped_gear(moving, monkeypatch):
+    """stability_check: error raises when the stuck-rotor mode is unstable on a gear that is
+    not lossless (here the seed's, declared damped), and runs with the warning otherwise."""
+    from ur5_hd import simulation as sim
+    from ur5_hd.errors import SimulationError
+
+    traj = moving[0]
+    sc = load_scenario(overrides=["control.stability_check=error",
+                                  "control.feedforward=inverse_dynamics",
+                                  "control.check_points=4"])
+    from ur5_hd import identification as ident
+
+    J = np.abs(np.asarray(ident.joint_inertias(sc.config, ident.identify_inertia(sc.config))))
+    des = sim.design(sc.config, traj, J, np.zeros_like(traj.q))
+    assert des.gate.problems == [] and any("joint 5" in w for w in des.gate.warnings)
+    monkeypatch.setattr(lqr, "lossless_gear", lambda arm: False)
+    with pytest.raises(SimulationError, match="joint 5"):
+        sim.design(sc.config, traj, J, np.zeros_like(traj.q))

@@ -66,6 +66,9 @@ class Design(NamedTuple):
         coupled: :class:`~ur5_hd.control.lqr.CoupledCheck` of the full plant.
         nsub: Physics steps per control period.
         inertia, gravity: The identification results (for the run folder).
+        gate: :class:`~ur5_hd.control.lqr.GateReport` of the coupled check (its problems
+            were raised or warned per ``control.stability_check``; its warnings go to the
+            run's warnings).
     """
 
     trajectory: object
@@ -77,6 +80,7 @@ class Design(NamedTuple):
     nsub: int
     inertia: object
     gravity: object
+    gate: lqr.GateReport | None = None
 
     @property
     def K(self) -> np.ndarray:
@@ -174,46 +178,17 @@ def design_gains(config: ScenarioConfig, J, *, use_cache: bool = True) -> tuple:
     return tuple(lqr.analyse(m, k, config.control_period) for m, k in zip(models, arrays["K"]))
 
 
-def coupled_problems(c: lqr.CoupledCheck) -> list[str]:
-    """What fails the stability gate in the coupled check ``c`` of a loop with feedback:
-    a mode the controller acts on (either friction state) with |z| >= 1, or the wrist-3
-    spring mode (above the Nyquist frequency: it cannot be damped) made worse than with
-    the controller off. The spring mode of a link on a stuck rotor is reported by
-    :func:`coupled_notes` instead (the controller reaches it only through the arm's coupling;
-    its frozen |z| exceeds 1 at some poses even with the controller off)."""
-    out = []
-    if c.largest_controlled >= 1.0:
-        k = int(np.argmax(c.max_controlled))
-        out.append(f"the coupled sampled closed loop is unstable: largest pole of the modes the "
-                   f"controller acts on |z| = {c.largest_controlled:.6f} at t = {c.times[k]:.3f} s"
-                   "; lower control.lqr_q / raise control.lqr_r")
-    if c.wrist3_excess > 0.0:
-        k = int(np.argmax(c.wrist3 - c.wrist3_open))
-        out.append(f"the controller excites the wrist-3 spring mode: |z| = {c.wrist3[k]:.7f} "
-                   f"against {c.wrist3_open[k]:.7f} open loop at t = {c.times[k]:.3f} s; keep "
-                   "control.link_feedback false for joint 6 / lower its weights")
-    return out
+def coupled_problems(c: lqr.CoupledCheck, lossless: bool = False) -> list[str]:
+    """What fails the stability gate in the coupled check ``c`` of a loop with feedback
+    (:func:`ur5_hd.control.lqr.stability_gate`)."""
+    return lqr.stability_gate(c, feedback=True, lossless=lossless).problems
 
 
-def coupled_notes(c: lqr.CoupledCheck, feedback: bool) -> list[str]:
-    """Warnings about the coupled check for the printout and metrics.json: feedback off
-    (the check then shows the open-loop plant and is not gated), and a link spring mode on
-    a stuck rotor that grows on average along the path."""
-    if not feedback:
-        return [f"control.feedback is false: the coupled check shows the open-loop plant "
-                f"(largest |z| = {c.largest:.6f}) and is not gated"]
-    if not c.any_locked or not c.locked_growth > 0:
-        return []
-    k = int(np.nanargmax(c.locked_mode))
-    joints = ", ".join(str(j) for j in c.locked_joints)
-    return [f"joint(s) {joints} run with the rotor stuck on its Coulomb friction (reference at "
-            f"standstill, torque below breakaway): the link's spring mode "
-            f"({c.locked_frequency[k]:.0f} Hz) has no drive damping and the other joints' "
-            f"feedback, through the arm's coupling, moves its pole to |z| <= "
-            f"{np.nanmax(c.locked_mode):.6f} (controller off: {np.nanmax(c.locked_mode_open):.6f})"
-            f"; mean growth {c.locked_growth:.3g} 1/s (e-folding {1 / c.locked_growth:.3g} s; "
-            f"controller off {c.locked_growth_open:.3g} 1/s). Tiny in a short run, but it grows "
-            "(README 'Feedback gains')"]
+def coupled_notes(c: lqr.CoupledCheck, feedback: bool, lossless: bool = False) -> list[str]:
+    """Warnings of the coupled check for the printout and metrics.json: feedback off (not
+    gated), and the stuck-rotor spring mode of a lossless gear that grows
+    (:func:`ur5_hd.control.lqr.stability_gate`)."""
+    return lqr.stability_gate(c, feedback=feedback, lossless=lossless).warnings
 
 
 def design(config: ScenarioConfig, trajectory, J, tau_g, *, inertia=None,
@@ -236,7 +211,8 @@ def design(config: ScenarioConfig, trajectory, J, tau_g, *, inertia=None,
                             cc.friction_smoothing_speed) for k in idx]
     coupled = lqr.coupled_check(arm, K, nsub, config.control_period, states, ff.t[idx],
                                 locked=stuck)
-    problems = coupled_problems(coupled) if cc.feedback else []
+    gate = lqr.stability_gate(coupled, feedback=cc.feedback, lossless=lqr.lossless_gear(arm))
+    problems = gate.problems
     if cc.stability_check != "ignore" and problems:
         msg = ("; ".join(problems) + " (see README 'Feedback gains'), or set "
                "control.stability_check=warn to run anyway")
@@ -244,7 +220,7 @@ def design(config: ScenarioConfig, trajectory, J, tau_g, *, inertia=None,
             raise SimulationError(msg)
         say("warning: " + msg)
     return Design(trajectory, np.asarray(J, float), np.asarray(tau_g, float), ff, gains,
-                  coupled, nsub, inertia, gravity)
+                  coupled, nsub, inertia, gravity, gate)
 
 
 def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: float,
@@ -402,6 +378,8 @@ def design_summary(des: Design, J_identified=None) -> dict:
         out["coupled_check"]["stuck_rotor_spring_mode"] = {
             "closed_loop": nan(c.locked_mode), "open_loop": nan(c.locked_mode_open),
             "frequency_Hz": nan(c.locked_frequency),
+            "joint": (None if c.locked_mode_joint is None
+                      else [int(j) if j > 0 else None for j in c.locked_mode_joint]),
             "mean_growth_rate_per_s": c.locked_growth,
             "mean_growth_rate_open_loop_per_s": c.locked_growth_open}
     return out
@@ -521,7 +499,7 @@ def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False
                     "physics_steps_per_period": des.nsub,
                     "physics_timestep_s": config.robot.physics.timestep},
          "controller": design_summary(des, J_identified)}
-    m["warnings"] = (notes + coupled_notes(des.coupled, config.control.feedback)
+    m["warnings"] = (notes + list(des.gate.warnings)
                      + ([why] if why else []) + m.get("warnings", []))
     partial = loop.failure is not None
     if partial:

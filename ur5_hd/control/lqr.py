@@ -146,6 +146,8 @@ class CoupledCheck(NamedTuple):
             rotor (nan where no rotor is locked); locked_mode_open: (m,) with K = 0 [1].
         locked_frequency: (m,) frequency of that mode [Hz] (nan where none).
         period: Control period [s].
+        locked_mode_joint: (m,) 1-based joint whose torsion dominates that mode (0 where
+            none).
     """
 
     times: np.ndarray
@@ -160,6 +162,7 @@ class CoupledCheck(NamedTuple):
     locked_mode_open: np.ndarray
     locked_frequency: np.ndarray
     period: float
+    locked_mode_joint: np.ndarray | None = None
 
     @property
     def largest(self) -> float:
@@ -199,6 +202,11 @@ class CoupledCheck(NamedTuple):
     def locked_joints(self) -> list[int]:
         """1-based joints whose rotor is locked at some check point."""
         return [int(i) + 1 for i in np.flatnonzero(self.locked.any(axis=0))]
+
+    def locked_growth_at(self, k: int) -> float:
+        """Growth rate ln |z| / T [1/s] of the stuck-rotor spring mode at check point ``k``
+        (nan where no rotor is locked)."""
+        return float(np.log(self.locked_mode[k]) / self.period)
 
 
 def standstill(arm, dq_w_des, u_ff, tau_link, speed: float) -> np.ndarray:
@@ -294,9 +302,11 @@ def closed_loop_matrix(A, B, K, C) -> np.ndarray:
     return A - B @ Kc
 
 
-def _classified_modes(arm, M, keep, locked):
+def _classified_modes(arm, M, keep, locked, joint_of=None):
     """Eigenvalues of ``M`` (on the ``keep`` states) sorted by |z|, and per mode its class:
-    0 controlled, 1 wrist-3 spring mode, 2 spring mode of a link on a locked rotor."""
+    0 controlled, 1 wrist-3 spring mode, 2 spring mode of a link on a locked rotor (and,
+    if ``joint_of`` is a list, the 0-based locked joint of each class-2 mode appended to it
+    in the order of the modes; -1 for the other modes)."""
     nv = arm.model.nv
     z, V = np.linalg.eig(M)
     order = np.argsort(-np.abs(z), kind="stable")
@@ -307,9 +317,14 @@ def _classified_modes(arm, M, keep, locked):
     row = {dof: r for r, dof in enumerate(pos_index)}
     cls = np.zeros(z.size, int)
     cls[pos[row[arm.spring_dof[-1]]] > 0.5 * total] = 1
+    owner = np.full(z.size, -1)
     if locked is not None:
         for i in np.flatnonzero(locked):
-            cls[(cls == 0) & (pos[row[arm.spring_dof[i]]] > 0.5 * total)] = 2
+            sel = (cls == 0) & (pos[row[arm.spring_dof[i]]] > 0.5 * total)
+            cls[sel] = 2
+            owner[sel] = i
+    if joint_of is not None:
+        joint_of.extend(owner.tolist())
     return z, cls
 
 
@@ -340,7 +355,7 @@ def coupled_check(arm, K: np.ndarray, nsub: int, period: float, states, times,
     L = (np.zeros((len(states), len(arm.drives)), bool) if locked is None
          else np.array([np.asarray(x, bool) for x in locked]).reshape(len(states), -1))
     L[L.all(axis=1)] = False
-    mags, worst, freq, ctrl, w3, w3o, lm, lmo, lf = ([] for _ in range(9))
+    mags, worst, freq, ctrl, w3, w3o, lm, lmo, lf, lj = ([] for _ in range(10))
     for (q, s, dq, dq_w, tau), lk in zip(states, L):
         arm.set_state(q, s, dq, dq_w)
         arm.set_motor_torque(tau)
@@ -358,18 +373,96 @@ def coupled_check(arm, K: np.ndarray, nsub: int, period: float, states, times,
             A, B = sampled_plant(arm, nsub, locked=lk)
             kl = kept_states(arm, lk)
             Ml = closed_loop_matrix(A, B, K, C)[np.ix_(kl, kl)]
-            z, cls = _classified_modes(arm, Ml, kl, lk)
+            owner: list[int] = []
+            z, cls = _classified_modes(arm, Ml, kl, lk, owner)
             zo, clso = _classified_modes(arm, A[np.ix_(kl, kl)], kl, lk)
             c = max(c, _max_of(z, cls, 0))
             lm.append(_max_of(z, cls, 2))
             lmo.append(_max_of(zo, clso, 2))
             sel = np.flatnonzero(cls == 2)
             lf.append(s_plane(z[sel[:1]], period)[1][0] if sel.size else np.nan)
+            lj.append(owner[sel[0]] + 1 if sel.size else 0)
         else:
             lm.append(np.nan)
             lmo.append(np.nan)
             lf.append(np.nan)
+            lj.append(0)
         ctrl.append(c)
     a = lambda x: np.array(x, dtype=float)  # noqa: E731
     return CoupledCheck(np.asarray(times, dtype=float), a(mags), np.array(worst), a(freq),
-                        a(ctrl), a(w3), a(w3o), L, a(lm), a(lmo), a(lf), float(period))
+                        a(ctrl), a(w3), a(w3o), L, a(lm), a(lmo), a(lf), float(period),
+                        np.array(lj, dtype=int))
+
+
+# ---- the stability gate ----------------------------------------------------------------
+
+def lossless_gear(arm) -> bool:
+    """True when the flexsplines of ``arm``'s model dissipate nothing (the seed's gear): no
+    damping on the torsion dofs and no internal (hysteresis) state. Its stuck-rotor spring
+    modes then have no damping of their own."""
+    m = arm.model
+    return bool(np.all(m.dof_damping[arm.spring_dof] == 0.0) and m.na == 0)
+
+
+class GateReport(NamedTuple):
+    """What the coupled check means for a run.
+
+    Attributes:
+        problems: Instabilities that fail the gate (``control.stability_check``).
+        warnings: Instabilities reported but not gated: the stuck-rotor spring mode of a
+            lossless flexspline (nothing in the gear can damp it), and the open-loop
+            plant when there is no feedback.
+    """
+
+    problems: list[str]
+    warnings: list[str]
+
+
+def stability_gate(c: CoupledCheck, *, feedback: bool = True, lossless: bool = False) -> GateReport:
+    """Judge every mode of the coupled check ``c``.
+
+    With feedback, a problem is: a mode the controller acts on with |z| >= 1 (rotors
+    sliding or stuck); the wrist-3 spring mode (above the Nyquist frequency: it cannot be
+    damped) made worse than with the controller off; the spring mode of a link on a stuck
+    rotor with |z| >= 1 at some pose. That last one is a warning instead when the gear is
+    ``lossless`` (a flexspline without damping or hysteresis, the seed's): its stuck-rotor
+    mode has no dissipation at all and the arm's coupling tips it over |z| = 1; it is
+    reported with the joint, the pole and its growth rate. Without feedback nothing is
+    gated (the check shows the open-loop plant)."""
+    if not feedback:
+        return GateReport([], [f"control.feedback is false: the coupled check shows the "
+                               f"open-loop plant (largest |z| = {c.largest:.6f}) and is not "
+                               "gated"])
+    problems, warnings = [], []
+    if c.largest_controlled >= 1.0:
+        k = int(np.argmax(c.max_controlled))
+        problems.append(
+            f"the coupled sampled closed loop is unstable: largest pole of the modes the "
+            f"controller acts on |z| = {c.largest_controlled:.6f} at t = {c.times[k]:.3f} s"
+            "; lower control.lqr_q / raise control.lqr_r")
+    if c.wrist3_excess > 0.0:
+        k = int(np.argmax(c.wrist3 - c.wrist3_open))
+        problems.append(
+            f"the controller excites the wrist-3 spring mode: |z| = {c.wrist3[k]:.7f} against "
+            f"{c.wrist3_open[k]:.7f} open loop at t = {c.times[k]:.3f} s; keep "
+            "control.link_feedback false for joint 6 / lower its weights")
+    if c.any_locked and np.nanmax(c.locked_mode) >= 1.0:
+        k = int(np.nanargmax(c.locked_mode))
+        j = (int(c.locked_mode_joint[k]) if c.locked_mode_joint is not None
+             and c.locked_mode_joint[k] > 0 else c.locked_joints[0])
+        bad = int(np.sum(c.locked_mode >= 1.0))
+        what = (f"joint {j}'s rotor is stuck on its Coulomb friction (reference at standstill, "
+                f"torque below breakaway) and its link's spring mode "
+                f"({c.locked_frequency[k]:.0f} Hz) is unstable: |z| = {c.locked_mode[k]:.6f} "
+                f"at t = {c.times[k]:.3f} s (growth {c.locked_growth_at(k):+.3g} 1/s; |z| >= 1 "
+                f"at {bad} of {len(c.times)} poses, mean growth {c.locked_growth:+.3g} 1/s; "
+                f"controller off {np.nanmax(c.locked_mode_open):.6f})")
+        if lossless:
+            warnings.append(what + ": the lossless flexspline (no damping, no hysteresis) "
+                            "cannot damp it and the other joints' feedback, through the arm's "
+                            "coupling, makes it grow; it grows slowly, but without bound "
+                            "(README 'Feedback gains')")
+        else:
+            problems.append(what + "; the flexspline's damping does not hold it: raise the "
+                            "gear's damping or lower the other joints' gains")
+    return GateReport(problems, warnings)
