@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=schema/scenario.schema.json
 # Default scenario: the report's experiment. Every stage's section is documented in the
 # README ("Config keys"). Quantities are {value, unit, source}; SI units and radians except
 # keys ending in _deg. Override any key from the CLI: --set section.key=value.
@@ -35,8 +36,8 @@ ik:
   # mink on the rigid model (ur5_hd.model.build_model(robot, flexible=False)): FrameTask on
   # site 'flange', ConfigurationLimit, warm start from the previous samples.
   solver: daqp                       # daqp | quadprog (osqp is too inexact)
-  position_tolerance: {value: 1.0e-10, unit: m, source: "issue 3: iterate until below"}
-  orientation_tolerance: {value: 1.0e-10, unit: rad, source: "issue 3: iterate until below"}
+  position_tolerance: {value: 1.0e-10, unit: m, source: "design choice: each sample is iterated until below, near double precision, so the IK adds nothing measurable to the tracking errors"}
+  orientation_tolerance: {value: 1.0e-10, unit: rad, source: "design choice: each sample is iterated until below, near double precision, so the IK adds nothing measurable to the tracking errors"}
   max_iterations: 50                 # per sample (warm started); typically 2-3 are used
   max_iterations_first: 500          # first sample, from the initial guess
   position_cost: {value: 1.0, unit: 1/m, source: "FrameTask weight"}
@@ -144,7 +145,7 @@ simulation:
   steady_state_after_laps:
     value: 1.0
     unit: "1"
-    source: "issue 5: steady state after the first lap (after the start ramp)"
+    source: "design choice: the first lap at speed holds the transient of the start; steady state is read after it"
   divergence_error:
     value: 0.1
     unit: rad

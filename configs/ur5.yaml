@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=schema/robot.schema.json
 # Physics of the UR5 arm with a Harmonic Drive in every joint.
 # Every number is a quantity {value, unit, source}; SI units, angles in radians except the
 # keys ending in _deg. Loaded and validated by ur5_hd.config.load_robot.

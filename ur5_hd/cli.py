@@ -46,6 +46,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="only check that the file is up to date (exit 1 if not)")
     p.set_defaults(handler="ur5_hd.cli:cmd_model")
 
+    p = sub.add_parser("schema", help="JSON Schema of a config file, for editors "
+                                      "(configs/schema/*.schema.json)")
+    p.add_argument("kind", choices=["robot", "scenario"])
+    p.add_argument("--out", type=Path, default=None, help="JSON file (default: standard output)")
+    p.set_defaults(handler="ur5_hd.config.schema:cli_schema")
+
     p = sub.add_parser("info", help="inspect the model: masses, gears, natural frequencies")
     _scenario_args(p, computes=False)
     p.set_defaults(handler="ur5_hd.cli:cmd_info")

@@ -1,0 +1,47 @@
+"""Typed, validated configuration.
+
+Two YAML files describe a run:
+
+* ``configs/ur5.yaml`` -- the physics of the arm and its gears (:class:`RobotConfig`,
+  :mod:`ur5_hd.config.robot`);
+* ``configs/default.yaml`` -- the scenario: trajectory, identification, control,
+  simulation and outputs (:class:`ScenarioConfig`, :mod:`ur5_hd.config.scenario`), which
+  names the robot file.
+
+Every physical number is a quantity ``{value, unit, source}`` whose unit is checked
+(:mod:`ur5_hd.config.quantities`); unknown keys, wrong types and non-physical values are a
+:class:`~ur5_hd.errors.ConfigError` naming the dotted key, the value and what is allowed.
+``--set key=value`` changes a scenario from the command line (:mod:`ur5_hd.config.overrides`);
+:mod:`ur5_hd.config.schema` writes the JSON Schema editors use to check the files.
+
+Inside the package everything is SI with angles in radians; fields whose name ends in
+``_deg`` are the only degrees, and each has a radian property.
+"""
+
+from ur5_hd.config.overrides import apply_overrides, error_source
+from ur5_hd.config.quantities import (FROM_YAML, Mat3, Unit, Vec3, Vec4, Vec6, digest,
+                                      read_yaml, section, to_mapping, validate)
+from ur5_hd.config.robot import (CONFIG_DIR, DEFAULT_ROBOT, N_JOINTS, Box, DHTable, Friction,
+                                 GearSize, Integrator, JointLimits, Link, Physics, RobotConfig,
+                                 load_robot)
+from ur5_hd.config.scenario import (DEFAULT_SCENARIO, ControlConfig, IdentificationConfig,
+                                    IKConfig, OutputConfig, Scenario, ScenarioConfig,
+                                    SimulationConfig, TrajectoryConfig, is_scenario,
+                                    load_scenario, required_sections, resolve_raw,
+                                    scenario_robot_file)
+
+
+def from_mapping(cls, data, key: str = ""):
+    """Build the config class ``cls`` from a YAML mapping (quantities in full)."""
+    return validate(cls, data)
+
+
+__all__ = [
+    "CONFIG_DIR", "DEFAULT_ROBOT", "DEFAULT_SCENARIO", "FROM_YAML", "N_JOINTS", "Box",
+    "ControlConfig", "DHTable", "Friction", "GearSize", "IKConfig", "IdentificationConfig",
+    "Integrator", "JointLimits", "Link", "Mat3", "OutputConfig", "Physics", "RobotConfig",
+    "Scenario", "ScenarioConfig", "SimulationConfig", "TrajectoryConfig", "Unit", "Vec3",
+    "Vec4", "Vec6", "apply_overrides", "digest", "error_source", "from_mapping",
+    "is_scenario", "load_robot", "load_scenario", "read_yaml", "required_sections",
+    "resolve_raw", "scenario_robot_file", "section", "to_mapping", "validate",
+]

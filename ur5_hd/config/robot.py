@@ -1,0 +1,238 @@
+"""Physics of the arm and its gears: the schema of ``configs/ur5.yaml``.
+
+Every number is a quantity ``{value, unit, source}`` (see :mod:`ur5_hd.config.quantities`);
+SI units and radians inside, degrees only in fields ending in ``_deg`` (each with a radian
+property).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+
+from ur5_hd import validation as v
+from ur5_hd.config.quantities import Mat3, Unit, Vec3, Vec6, read_yaml, section, validate
+from ur5_hd.errors import ConfigError
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent.parent / "configs"
+DEFAULT_ROBOT = CONFIG_DIR / "ur5.yaml"
+N_JOINTS = 6
+
+
+@section
+class DHTable:
+    """Denavit-Hartenberg table (seed Table 2): H = Tz(d) Rz(theta) Tx(a) Rx(alpha)."""
+
+    d: Annotated[Vec6, Unit("m")]
+    a: Annotated[Vec6, Unit("m")]
+    alpha_deg: Annotated[Vec6, Unit("deg")]
+    source: str = ""
+
+    @property
+    def alpha(self) -> np.ndarray:
+        """Link twists [rad]."""
+        return np.deg2rad(self.alpha_deg)
+
+
+@section
+class Box:
+    """A parallelepiped: centre and full edge lengths in the body frame [m]."""
+
+    center: Annotated[Vec3, Unit("m")]
+    size: Annotated[Vec3, Unit("m")]
+
+    def __post_init__(self):
+        for i, s in enumerate(self.size):
+            v.positive(f"size.value[{i}]", s)
+
+
+@section
+class Link:
+    """Rigid link i in DH frame i (seed Table 1): mass [kg], CoM [m], inertia about the CoM
+    with axes of frame i [kg m^2], and the parallelepiped that draws it."""
+
+    name: str
+    mass: Annotated[float, Unit("kg")]
+    com: Annotated[Vec3, Unit("m")]
+    inertia: Annotated[Mat3, Unit("kg m^2")]
+    box: Box
+    source: str = ""
+
+    def __post_init__(self):
+        v.positive("mass.value", self.mass)
+        v.inertia_matrix("inertia.value", self.inertia)
+
+
+@section
+class GearSize:
+    """Datasheet of one Harmonic Drive unit size (shared/reference/harmonic_drive_hfus.md)."""
+
+    ratio: Annotated[float, Unit("1")]
+    input_inertia: Annotated[float, Unit("kg m^2")]
+    T1: Annotated[float, Unit("Nm")]
+    T2: Annotated[float, Unit("Nm")]
+    K1: Annotated[float, Unit("Nm/rad")]
+    K2: Annotated[float, Unit("Nm/rad")]
+    K3: Annotated[float, Unit("Nm/rad")]
+    rated_torque: Annotated[float, Unit("Nm")]
+    repeated_peak_torque: Annotated[float, Unit("Nm")]
+    average_torque: Annotated[float, Unit("Nm")]
+    momentary_peak_torque: Annotated[float, Unit("Nm")]
+    max_input_speed_rpm: Annotated[float, Unit("rpm")]
+    source: str = ""
+
+    def __post_init__(self):
+        for name in ("ratio", "input_inertia", "T1", "K1", "K2", "K3", "rated_torque",
+                     "repeated_peak_torque", "average_torque", "momentary_peak_torque",
+                     "max_input_speed_rpm"):
+            v.positive(f"{name}.value", getattr(self, name))
+        if self.T2 <= self.T1:
+            raise ConfigError("T2.value", self.T2, f"a torque > T1 = {self.T1} Nm")
+
+    @property
+    def max_input_speed(self) -> float:
+        """Maximum input (wave-generator) speed [rad/s]."""
+        return self.max_input_speed_rpm * 2 * np.pi / 60
+
+
+@section
+class Friction:
+    """Friction of seed section 2.2 (per joint, same for both sizes).
+
+    The report writes the wave-generator Coulomb torques signed: ``wg_coulomb_plus`` acts
+    for positive motor speed, ``wg_coulomb_minus`` (negative) for negative speed; likewise
+    for the flexspline."""
+
+    wg_viscous: Annotated[float, Unit("Nm s/rad")]
+    wg_coulomb_plus: Annotated[float, Unit("Nm")]
+    wg_coulomb_minus: Annotated[float, Unit("Nm")]
+    flexspline_coulomb_plus: Annotated[float, Unit("Nm")]
+    flexspline_coulomb_minus: Annotated[float, Unit("Nm")]
+    source: str = ""
+
+    def __post_init__(self):
+        v.positive("wg_viscous.value", self.wg_viscous, strict=False)
+        v.positive("wg_coulomb_plus.value", self.wg_coulomb_plus, strict=False)
+        v.positive("flexspline_coulomb_plus.value", self.flexspline_coulomb_plus, strict=False)
+        if self.wg_coulomb_minus > 0:
+            raise ConfigError("wg_coulomb_minus.value", self.wg_coulomb_minus,
+                              "a torque <= 0 (it acts for negative speed)")
+        if self.flexspline_coulomb_minus > 0:
+            raise ConfigError("flexspline_coulomb_minus.value", self.flexspline_coulomb_minus,
+                              "a torque <= 0 (it acts for negative speed)")
+
+
+@section
+class JointLimits:
+    """UR5 joint limits (shared/reference/ur5_cb3.md)."""
+
+    position_deg: Annotated[Vec6, Unit("deg")]
+    speed_deg_s: Annotated[Vec6, Unit("deg/s")]
+    torque: Annotated[Vec6, Unit("Nm")]
+    source: str = ""
+
+    def __post_init__(self):
+        for name in ("position_deg", "speed_deg_s", "torque"):
+            for i, x in enumerate(getattr(self, name)):
+                v.positive(f"{name}.value[{i}]", x)
+
+    @property
+    def position(self) -> np.ndarray:
+        """Symmetric position limit |q_i| <= position[i] [rad]."""
+        return np.deg2rad(self.position_deg)
+
+    @property
+    def speed(self) -> np.ndarray:
+        """Joint speed limit [rad/s]."""
+        return np.deg2rad(self.speed_deg_s)
+
+
+Integrator = Literal["Euler", "implicitfast", "implicit", "RK4", "discrete"]
+
+
+@section
+class Physics:
+    """Simulation physics. The timestep was chosen by scripts/timestep_study.py."""
+
+    gravity: Annotated[Vec3, Unit("m/s^2")]
+    timestep: Annotated[float, Unit("s")]
+    integrator: Integrator
+    friction_solref_timeconst: Annotated[float, Unit("s")]
+    friction_solimp_impedance: Annotated[float, Unit("1")]
+    rotor_placeholder_mass: Annotated[float, Unit("kg")]
+    #: MuJoCo noslip iterations: remove the soft frictionloss constraint's creep at standstill
+    noslip_iterations: int = 1
+    source: str = ""
+
+    def __post_init__(self):
+        v.positive("timestep.value", self.timestep)
+        if not 0 <= self.noslip_iterations <= 100:
+            raise ConfigError("noslip_iterations", self.noslip_iterations,
+                              "an integer 0..100 (0: the frictionloss constraint creeps)")
+        if self.timestep > 0.01:
+            raise ConfigError("timestep.value", self.timestep, "a step <= 0.01 s")
+        v.positive("friction_solref_timeconst.value", self.friction_solref_timeconst)
+        if not 0 < self.friction_solimp_impedance < 1:
+            raise ConfigError("friction_solimp_impedance.value", self.friction_solimp_impedance,
+                              "a number in (0, 1)")
+        v.positive("rotor_placeholder_mass.value", self.rotor_placeholder_mass)
+        if self.rotor_placeholder_mass > 1e-9:
+            raise ConfigError("rotor_placeholder_mass.value", self.rotor_placeholder_mass,
+                              "a numerical placeholder <= 1e-9 kg (the rotors add no mass)")
+
+
+@section
+class RobotConfig:
+    """The whole arm: kinematics, links, gears, friction, limits and physics."""
+
+    dh: DHTable
+    base: Box
+    links: tuple[Link, Link, Link, Link, Link, Link]
+    gears: dict[str, GearSize]
+    joint_gears: tuple[str, str, str, str, str, str]
+    friction: Friction
+    limits: JointLimits
+    physics: Physics
+    home_deg: Annotated[Vec6, Unit("deg")]
+    name: str = "ur5_hd"
+    source: str = ""
+
+    def __post_init__(self):
+        for i, g in enumerate(self.joint_gears):
+            if g not in self.gears:
+                raise ConfigError(f"joint_gears[{i}]", g, f"a gear defined under gears: "
+                                                          f"{sorted(self.gears)}")
+        for i, q in enumerate(self.home_deg):
+            if abs(q) > self.limits.position_deg[i]:
+                raise ConfigError(f"home_deg.value[{i}]", q,
+                                  f"|q| <= {self.limits.position_deg[i]} deg")
+
+    @property
+    def home(self) -> np.ndarray:
+        """Home configuration [rad]."""
+        return np.deg2rad(self.home_deg)
+
+    def gear(self, joint: int) -> GearSize:
+        """Gear data of joint ``joint`` (0-based)."""
+        return self.gears[self.joint_gears[joint]]
+
+    def gear_array(self, name: str) -> np.ndarray:
+        """One datasheet value per joint (6,), e.g. ``gear_array("repeated_peak_torque")``
+        [Nm] or ``gear_array("max_input_speed")`` [rad/s]; units as on :class:`GearSize`."""
+        return np.array([getattr(self.gear(i), name) for i in range(len(self.joint_gears))],
+                        dtype=float)
+
+
+def load_robot(path: str | Path | None = None, data: dict | None = None) -> RobotConfig:
+    """Load and validate ``configs/ur5.yaml`` (or ``path``, or an already-read mapping)."""
+    from ur5_hd.config.scenario import is_scenario
+
+    src = str(path or DEFAULT_ROBOT)
+    raw = data if data is not None else read_yaml(path or DEFAULT_ROBOT)
+    if is_scenario(raw):
+        raise ConfigError("config file", src, "a robot YAML such as configs/ur5.yaml, not a "
+                                              "scenario file (its 'robot:' key names the robot "
+                                              "YAML)")
+    return validate(RobotConfig, raw, source=src)

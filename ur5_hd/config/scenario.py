@@ -1,0 +1,397 @@
+"""A run: the schema of ``configs/default.yaml`` and its loading.
+
+A scenario names its robot file (``robot: ur5.yaml``, relative to the scenario file) or
+holds the robot mapping inline; each section below belongs to one stage of the pipeline
+and is documented in the README's config table.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from pathlib import Path
+from typing import Annotated, Literal, Union
+
+import numpy as np
+
+from ur5_hd import validation as v
+from ur5_hd.config.overrides import apply_overrides, error_source
+from ur5_hd.config.quantities import Unit, Vec3, Vec4, Vec6, read_yaml, section, validate
+from ur5_hd.config.robot import CONFIG_DIR, RobotConfig
+from ur5_hd.errors import ConfigError
+
+DEFAULT_SCENARIO = CONFIG_DIR / "default.yaml"
+
+
+@section
+class TrajectoryConfig:
+    """Desired workspace trajectory (seed section 3); see :mod:`ur5_hd.trajectory`.
+
+    The flange follows ``p = (cx + a cos phi, cy + b sin phi, height)`` [m] with a fixed
+    orientation ``R = Rz(yaw) Ry(pitch) Rx(roll)`` from ``orientation_rpy_deg``; ``phi(t)``
+    [rad] starts at ``start_phase_deg`` and turns at ``angular_velocity`` [rad/s] (after the
+    ramp of ``start: smooth``) in ``direction`` (seen from +z). The run lasts the start ramp
+    plus ``laps`` laps at speed, sampled every ``sample_period`` [s]."""
+
+    center: Annotated[tuple[float, float], Unit("m")]
+    semi_axes: Annotated[tuple[float, float], Unit("m")]
+    height: Annotated[float, Unit("m")]
+    start_phase_deg: Annotated[float, Unit("deg")]
+    direction: Literal["counterclockwise", "clockwise"]
+    angular_velocity: Annotated[float, Unit("rad/s")]
+    start: Literal["smooth", "abrupt"]
+    ramp_time: Annotated[float, Unit("s")]
+    laps: Annotated[float, Unit("1")]
+    sample_period: Annotated[float, Unit("s")]
+    orientation_rpy_deg: Annotated[Vec3, Unit("deg")]
+
+    def __post_init__(self):
+        for i, s in enumerate(self.semi_axes):
+            v.positive(f"semi_axes.value[{i}]", s)
+        v.positive("angular_velocity.value", self.angular_velocity)
+        v.positive("ramp_time.value", self.ramp_time)
+        v.positive("laps.value", self.laps)
+        v.positive("sample_period.value", self.sample_period)
+        if self.sample_period > 0.1:
+            raise ConfigError("sample_period.value", self.sample_period, "a period <= 0.1 s")
+
+    @property
+    def start_phase(self) -> float:
+        """Phase at t = 0 [rad]."""
+        return float(np.deg2rad(self.start_phase_deg))
+
+    @property
+    def sign(self) -> float:
+        """+1 counterclockwise (phi increasing), -1 clockwise [1]."""
+        return 1.0 if self.direction == "counterclockwise" else -1.0
+
+    @property
+    def orientation_rpy(self) -> np.ndarray:
+        """Fixed flange orientation as roll, pitch, yaw [rad]."""
+        return np.deg2rad(self.orientation_rpy_deg)
+
+
+@section
+class IKConfig:
+    """Inverse kinematics with mink; see :mod:`ur5_hd.ik`.
+
+    Each sample is iterated until the flange is within ``position_tolerance`` [m] and
+    ``orientation_tolerance`` [rad] of the target. ``damping`` [1] is mink's
+    Levenberg-Marquardt term on the step (it vanishes at convergence, so the fixed point
+    is the exact IK). ``initial_guess_deg`` null means the robot's ``home_deg``.
+    ``spectral_samples`` phase samples per lap carry the spectral derivatives;
+    ``min_singular_value`` [m] is the smallest singular value of the 6x6 flange Jacobian
+    ``[v; omega] = J dq`` allowed along the path."""
+
+    solver: Literal["daqp", "quadprog"]
+    position_tolerance: Annotated[float, Unit("m")]
+    orientation_tolerance: Annotated[float, Unit("rad")]
+    max_iterations: int
+    max_iterations_first: int
+    position_cost: Annotated[float, Unit("1/m")]
+    orientation_cost: Annotated[float, Unit("1/rad")]
+    damping: Annotated[float, Unit("1")]
+    initial_guess_deg: Annotated[Vec6, Unit("deg")] | None
+    spectral_samples: int
+    min_singular_value: Annotated[float, Unit("m")]
+
+    def __post_init__(self):
+        v.positive("position_tolerance.value", self.position_tolerance)
+        v.positive("orientation_tolerance.value", self.orientation_tolerance)
+        for name in ("max_iterations", "max_iterations_first"):
+            if getattr(self, name) < 1:
+                raise ConfigError(name, getattr(self, name), "an integer >= 1")
+        v.positive("position_cost.value", self.position_cost)
+        v.positive("orientation_cost.value", self.orientation_cost)
+        v.positive("damping.value", self.damping, strict=False)
+        if self.spectral_samples < 32 or self.spectral_samples % 2:
+            raise ConfigError("spectral_samples", self.spectral_samples, "an even integer >= 32")
+        v.positive("min_singular_value.value", self.min_singular_value, strict=False)
+
+    @property
+    def initial_guess(self) -> np.ndarray | None:
+        """IK initial guess [rad], or None for the robot's home configuration."""
+        return None if self.initial_guess_deg is None else np.deg2rad(self.initial_guess_deg)
+
+
+@section
+class IdentificationConfig:
+    """Identification experiments (seed sections 4, 6.2); see :mod:`ur5_hd.identification`.
+
+    Inertia (gravity off): at the pose ``q0_deg`` every joint follows the integrated ramp
+    ``q0 + slope t^2 / 2`` of one row of ``slopes`` [rad/s^2] under the test-rig drive
+    controller (a motor-side PD tuned from the rotor inertia alone: bandwidth
+    ``drive_bandwidth`` [Hz], damping ratio ``drive_damping`` [1]). The protocol estimate
+    ``M_kk = T_k / ddq_k`` uses the flexspline torque and link acceleration averaged over the
+    ``measure_window`` [s] ending at ``measure_time`` [s]; the least-squares fit uses every
+    control-period reading up to ``fit_duration`` [s], where the velocity is negligible.
+    ``report_average`` [kg m^2] is Table 3's printed average. ``inertia_source`` picks the
+    J_i handed to the controller.
+
+    Gravity: ``hold_samples`` configurations of the reference trajectory are held at rest by
+    the drive controller with an integral term on the link angle (bandwidth
+    ``hold_integral_bandwidth`` [Hz]) for ``hold_time`` [s]; the flexspline torques are
+    averaged over the last ``hold_read_window`` [s]. Each hold starts with the springs
+    carrying the model's hold torque (``hold_start: model``, settles at once) or unloaded
+    (``unloaded``: the arm is released and the controller must find the torque; needs
+    ``hold_time`` of about 1 s)."""
+
+    q0_deg: Annotated[Vec6, Unit("deg")]
+    slopes: Annotated[tuple[Vec6, ...], Unit("rad/s^2")]
+    report_average: Annotated[Vec6, Unit("kg m^2")]
+    measure_time: Annotated[float, Unit("s")]
+    measure_window: Annotated[float, Unit("s")]
+    fit_duration: Annotated[float, Unit("s")]
+    drive_bandwidth: Annotated[float, Unit("Hz")]
+    drive_damping: Annotated[float, Unit("1")]
+    hold_samples: int
+    hold_time: Annotated[float, Unit("s")]
+    hold_read_window: Annotated[float, Unit("s")]
+    hold_integral_bandwidth: Annotated[float, Unit("Hz")]
+    hold_start: Literal["model", "unloaded"]
+    inertia_source: Literal["protocol_average", "least_squares", "model"] = "protocol_average"
+
+    def __post_init__(self):
+        if len(self.slopes) < 1:
+            raise ConfigError("slopes.value", self.slopes, "at least one slope combination")
+        for e, row in enumerate(self.slopes):
+            if all(a == 0 for a in row):
+                raise ConfigError(f"slopes.value[{e}]", row, "a combination with a non-zero slope")
+        for name in ("measure_time", "measure_window", "fit_duration", "drive_bandwidth",
+                     "drive_damping", "hold_time", "hold_read_window",
+                     "hold_integral_bandwidth"):
+            v.positive(f"{name}.value", getattr(self, name))
+        if self.measure_window > self.measure_time:
+            raise ConfigError("measure_window.value", self.measure_window,
+                              f"a window <= measure_time = {self.measure_time} s")
+        if self.hold_read_window > self.hold_time:
+            raise ConfigError("hold_read_window.value", self.hold_read_window,
+                              f"a window <= hold_time = {self.hold_time} s")
+        if self.hold_samples < 1:
+            raise ConfigError("hold_samples", self.hold_samples, "an integer >= 1")
+
+    @property
+    def q0(self) -> np.ndarray:
+        """Pose of the inertia experiment [rad]."""
+        return np.deg2rad(self.q0_deg)
+
+
+@section
+class ControlConfig:
+    """Decentralized controller (seed sections 5, 6); see :mod:`ur5_hd.control`.
+
+    The controller runs at the trajectory's ``sample_period`` [s] (zero-order hold; it must
+    be a whole number of physics steps), see :attr:`ScenarioConfig.control_period`.
+    ``feedforward``: ``report``
+    (seed 6.1 with the identified J_i and tau_g) or ``inverse_dynamics`` (rigid multibody
+    inverse dynamics). ``torsion``: wave-generator reference from K1 alone (``linear``, the
+    seed) or from the inverse K1/K2/K3 curve (``nonlinear``); ``auto`` = linear for report,
+    nonlinear for inverse_dynamics. ``friction_compensation`` (true / false / auto): add the model's Coulomb
+    friction to the feedforward, smoothed as tanh(v / ``friction_smoothing_speed``) [rad/s at
+    the gear output]; ``auto`` = off for report (the seed has none), on for
+    inverse_dynamics. ``hold``: torque held over a period = mean of the feedforward over the
+    period (``average``) or its start value (``sample``). Feedback (seed 6.3, ``feedback``):
+    per-joint discrete LQR with diagonal weights ``lqr_q`` [1] on [q_w, dq_w, q, dq] (SI
+    units) and ``lqr_r`` [1] on tau_w; ``link_feedback[i]`` false designs joint i as a rigid
+    joint on its motor encoder alone (for a spring mode above the Nyquist frequency). The
+    coupled sampled closed loop of the full flexible plant is checked at ``check_points``
+    poses along the path; ``stability_check`` says what a pole with |z| >= 1 does."""
+
+    feedforward: Literal["report", "inverse_dynamics"]
+    torsion: Literal["auto", "linear", "nonlinear"]
+    friction_compensation: Union[Literal["auto"], bool]
+    friction_smoothing_speed: Annotated[float, Unit("rad/s")]
+    hold: Literal["average", "sample"]
+    feedback: bool
+    lqr_q: Annotated[tuple[Vec4, Vec4, Vec4, Vec4, Vec4, Vec4], Unit("1")]
+    lqr_r: Annotated[Vec6, Unit("1")]
+    link_feedback: tuple[bool, bool, bool, bool, bool, bool]
+    check_points: int
+    stability_check: Literal["error", "warn", "ignore"]
+
+    def __post_init__(self):
+        v.positive("friction_smoothing_speed.value", self.friction_smoothing_speed)
+        for i, row in enumerate(self.lqr_q):
+            for j, x in enumerate(row):
+                v.positive(f"lqr_q.value[{i}][{j}]", x, strict=False)
+        for i, x in enumerate(self.lqr_r):
+            v.positive(f"lqr_r.value[{i}]", x)
+        if self.check_points < 1:
+            raise ConfigError("check_points", self.check_points, "an integer >= 1")
+
+    @property
+    def torsion_mode(self) -> str:
+        """The torsion model in force: ``linear`` or ``nonlinear`` (``auto`` resolved)."""
+        if self.torsion != "auto":
+            return self.torsion
+        return "linear" if self.feedforward == "report" else "nonlinear"
+
+    @property
+    def compensate_friction(self) -> bool:
+        """Whether the feedforward compensates the Coulomb friction (``auto`` resolved)."""
+        if self.friction_compensation != "auto":
+            return bool(self.friction_compensation)
+        return self.feedforward == "inverse_dynamics"
+
+
+@section
+class SimulationConfig:
+    """Closed-loop simulation; see :mod:`ur5_hd.simulation`.
+
+    ``spring``: the native (C) or callback realisation of the K1/K2/K3 curve (same physics).
+    ``initial_state``: start on the reference (link angle and speed of the reference at
+    t = 0, with the torsion the real K1/K2/K3 curve needs for the feedforward's link torque)
+    or at ``rest`` (link on the reference, zero torsion). Steady state is the part of the
+    run after the start ramp and the first ``steady_state_after_laps`` [1] laps at speed; it
+    must last at least one lap, else metrics.json has ``steady_state: null`` and a warning.
+    The run stops as diverged when a joint's tracking error exceeds ``divergence_error``
+    [rad], a state is not finite, or MuJoCo raises a warning."""
+
+    spring: Literal["native", "callback"]
+    initial_state: Literal["reference", "rest"]
+    steady_state_after_laps: Annotated[float, Unit("1")]
+    divergence_error: Annotated[float, Unit("rad")]
+
+    def __post_init__(self):
+        v.positive("steady_state_after_laps.value", self.steady_state_after_laps, strict=False)
+        v.positive("divergence_error.value", self.divergence_error)
+
+
+@section
+class OutputConfig:
+    """Figures, video and report; see :mod:`ur5_hd.outputs`.
+
+    ``figures``: ``ur5-hd simulate`` draws ``figures/`` and ``report.md`` (false: neither,
+    like ``--no-plots``; ``ur5-hd plot`` draws them regardless).
+
+    Sizes are in pixels ``[width, height]``; ``figure_size_px`` / ``figure_dpi`` is the
+    matplotlib figure size in inches. The video plays at ``video_speed`` times real time
+    (1 = real time: frame k shows the run at t = t0 + k video_speed / video_fps [s]).
+    ``trace_sample`` is the time step [s] of the polylines drawn in the video (the desired
+    path and the flange's actual trace)."""
+
+    figures: bool = True
+    figure_size_px: tuple[int, int] = (1500, 1000)
+    figure_dpi: int = 100
+    video_fps: int = 30
+    video_size_px: tuple[int, int] = (640, 480)
+    video_camera: str = "overview"
+    video_speed: float = 1.0
+    video_crf: int = 20
+    video_preset: Literal["ultrafast", "superfast", "veryfast", "faster", "fast", "medium",
+                          "slow"] = "veryfast"
+    trace_sample: Annotated[float, Unit("s")] = 0.01
+
+    def __post_init__(self):
+        for name in ("figure_size_px", "video_size_px"):
+            for i, n in enumerate(getattr(self, name)):
+                if not 16 <= n <= 8192:
+                    raise ConfigError(f"{name}[{i}]", n, "a size of 16..8192 pixels")
+        for i, n in enumerate(self.video_size_px):
+            if n % 2:
+                raise ConfigError(f"video_size_px[{i}]", n, "an even number of pixels (H.264)")
+        if not 10 <= self.figure_dpi <= 1000:
+            raise ConfigError("figure_dpi", self.figure_dpi, "10..1000 dots per inch")
+        if not 1 <= self.video_fps <= 240:
+            raise ConfigError("video_fps", self.video_fps, "1..240 frames per second")
+        v.positive("video_speed", self.video_speed)
+        if not 0 <= self.video_crf <= 51:
+            raise ConfigError("video_crf", self.video_crf, "an H.264 quality 0..51 (lower = better)")
+        v.positive("trace_sample.value", self.trace_sample)
+
+
+@section
+class ScenarioConfig:
+    """A whole run: the robot and every stage of the pipeline."""
+
+    name: str
+    robot: RobotConfig
+    trajectory: TrajectoryConfig
+    ik: IKConfig
+    identification: IdentificationConfig
+    control: ControlConfig
+    simulation: SimulationConfig
+    output: OutputConfig = OutputConfig()
+
+    def __post_init__(self):
+        if not self.name or any(c in self.name for c in "/\\ "):
+            raise ConfigError("name", self.name, "a non-empty name without spaces or slashes")
+
+    @property
+    def control_period(self) -> float:
+        """Controller period [s]: the trajectory's sample period (one reference sample per
+        control period, seed section 3: pi/1000 rad per 1 ms sample at a 1 kHz controller)."""
+        return self.trajectory.sample_period
+
+
+class Scenario(typing.NamedTuple):
+    """A loaded scenario: the validated config and its fully resolved raw mapping."""
+
+    config: ScenarioConfig
+    resolved: dict
+    path: Path
+
+    @property
+    def robot(self) -> RobotConfig:
+        return self.config.robot
+
+
+def required_sections() -> list[str]:
+    """Top-level keys a scenario file must have (the others have defaults)."""
+    return [f.name for f in dataclasses.fields(ScenarioConfig)
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+
+
+def is_scenario(raw: dict) -> bool:
+    """True when the mapping ``raw`` is a scenario (it has a scenario section), not a robot."""
+    robot_keys = {f.name for f in dataclasses.fields(RobotConfig)}
+    scenario_keys = {f.name for f in dataclasses.fields(ScenarioConfig)}
+    return isinstance(raw, dict) and bool(set(raw) & (scenario_keys - robot_keys))
+
+
+def scenario_robot_file(raw: dict, path: str | Path) -> Path | None:
+    """The robot YAML a scenario mapping read from ``path`` names (relative to the file;
+    ``ur5.yaml`` next to it when the key is missing), or None when the robot is inline."""
+    robot = raw.get("robot", "ur5.yaml")
+    if not isinstance(robot, str):
+        return None
+    rpath = Path(robot)
+    return rpath if rpath.is_absolute() else Path(path).parent / rpath
+
+
+def resolve_raw(path: str | Path | None = None) -> tuple[dict, Path]:
+    """Read a scenario file and inline the robot file it names (path relative to it)."""
+    path = Path(path or DEFAULT_SCENARIO)
+    raw = read_yaml(path)
+    rpath = scenario_robot_file(raw, path)
+    if rpath is not None:
+        if not rpath.is_file():
+            reason = "no such file" if not rpath.exists() else "not a file"
+            given = raw.get("robot", "<missing: default ur5.yaml next to the scenario>")
+            raise ConfigError("robot", given,
+                              f"the path of a robot YAML relative to the scenario file ('{rpath}'"
+                              f": {reason}); a scenario file needs the sections "
+                              f"{required_sections()}, see configs/default.yaml",
+                              source=str(path))
+        raw["robot"] = read_yaml(rpath)
+    return raw, path
+
+
+def load_scenario(path: str | Path | None = None, overrides: list[str] | None = None,
+                  raw: dict | None = None) -> Scenario:
+    """Load ``configs/default.yaml`` (or ``path``), inline its robot, apply ``--set``
+    overrides and validate everything. An error in a key set by ``--set`` names the
+    ``--set`` item, one in the file names the file."""
+    if raw is None:
+        raw, path = resolve_raw(path)
+    else:
+        path = Path(path or "<mapping>")
+    raw = apply_overrides(raw, overrides or [], ScenarioConfig)
+    try:
+        cfg = validate(ScenarioConfig, raw)
+    except ConfigError as exc:
+        raise ConfigError(exc.key, exc.value, exc.allowed,
+                          source=error_source(exc.key, overrides or [], path)) from None
+    return Scenario(cfg, raw, Path(path))
+
+
