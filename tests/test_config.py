@@ -60,6 +60,8 @@ BAD = [
     ("unknown gear", ("joint_gears", 3), "HFUS-17", "joint_gears[3]", "HFUS-17",
      "['HFUS-14', 'HFUS-20']"),
     ("missing key", ("friction",), _DELETE, "friction", "<missing>", "a value"),
+    ("integer beyond float precision", ("links", 0, "com", "value"), [10 ** 30, 0.0, 0.0],
+     "links[0].com.value[0]", 10 ** 30, "no exact float"),
     ("number read as text", ("gears", "HFUS-20", "K1", "value"), "1.6e4",
      "gears.HFUS-20.K1.value", "1.6e4", "signed exponent"),
     ("positive minus Coulomb", ("friction", "wg_coulomb_minus", "value"), 0.007,

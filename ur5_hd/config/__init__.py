@@ -31,17 +31,12 @@ from ur5_hd.config.scenario import (DEFAULT_SCENARIO, ControlConfig, Identificat
                                     scenario_robot_file)
 
 
-def from_mapping(cls, data, key: str = ""):
-    """Build the config class ``cls`` from a YAML mapping (quantities in full)."""
-    return validate(cls, data)
-
-
 __all__ = [
     "CONFIG_DIR", "DEFAULT_ROBOT", "DEFAULT_SCENARIO", "FROM_YAML", "N_JOINTS", "Box",
     "ControlConfig", "DHTable", "Friction", "GearSize", "IKConfig", "IdentificationConfig",
     "Integrator", "JointLimits", "Link", "Mat3", "OutputConfig", "Physics", "RobotConfig",
     "Scenario", "ScenarioConfig", "SimulationConfig", "TrajectoryConfig", "Unit", "Vec3",
-    "Vec4", "Vec6", "apply_overrides", "digest", "error_source", "from_mapping",
+    "Vec4", "Vec6", "apply_overrides", "digest", "error_source",
     "is_scenario", "load_robot", "load_scenario", "read_yaml", "required_sections",
     "resolve_raw", "scenario_robot_file", "section", "to_mapping", "validate",
 ]
