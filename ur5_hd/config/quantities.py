@@ -89,8 +89,9 @@ class Unit:
             if (info.context or {}).get("quantities"):
                 if not isinstance(value, dict):
                     raise PydanticCustomError("quantity", marker.quantity_text())
-                return inner({**value, "value": _tuples(value.get("value"))})["value"] \
-                    if "value" in value else inner(value)["value"]
+                if "value" in value:  # YAML lists are the tuples of the field's type
+                    value = {**value, "value": _tuples(value["value"])}
+                return inner(value)["value"]
             return inner({"value": _tuples(value), "unit": marker.symbol})["value"]
 
         def written(value):  # the file's form: defaults in the JSON Schema read like YAML
