@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=schema/scenario.schema.json
 # Default scenario: the report's experiment. Every stage's section is documented in the
 # README ("Config keys"). Quantities are {value, unit, source}; SI units and radians except
 # keys ending in _deg. Override any key from the CLI: --set section.key=value.
@@ -35,8 +36,8 @@ ik:
   # mink on the rigid model (ur5_hd.model.build_model(robot, flexible=False)): FrameTask on
   # site 'flange', ConfigurationLimit, warm start from the previous samples.
   solver: daqp                       # daqp | quadprog (osqp is too inexact)
-  position_tolerance: {value: 1.0e-10, unit: m, source: "issue 3: iterate until below"}
-  orientation_tolerance: {value: 1.0e-10, unit: rad, source: "issue 3: iterate until below"}
+  position_tolerance: {value: 1.0e-10, unit: m, source: "design choice: each sample is iterated until below, near double precision, so the IK adds nothing measurable to the tracking errors"}
+  orientation_tolerance: {value: 1.0e-10, unit: rad, source: "design choice: each sample is iterated until below, near double precision, so the IK adds nothing measurable to the tracking errors"}
   max_iterations: 50                 # per sample (warm started); typically 2-3 are used
   max_iterations_first: 500          # first sample, from the initial guess
   position_cost: {value: 1.0, unit: 1/m, source: "FrameTask weight"}
@@ -98,7 +99,7 @@ identification:
   # 0 -> +T -> -T -> +T per size with T = TR (all three regions) and T = TN (hysteresis loss
   # and lost motion), the torque ramped (no steps) along T sin(5 pi/2 u), u a quintic
   # smoothstep of t / stiffness_loop_time.
-  stiffness_loop_time: {value: 2.0, unit: s, source: "design choice: quasi-static (halving the rate changes the read-back K by < 0.01 %)"}
+  stiffness_loop_time: {value: 2.0, unit: s, source: "design choice: quasi-static (doubling it changes the read-back K by < 0.5 %, the lossless rig's ringing)"}
   stiffness_output_inertia: {value: 1.0e-4, unit: kg m^2, source: "design choice: a light output flange; its resonance on K1 (1.1-2 kHz) lies far above the loop's rate"}
   lost_motion_torque: {value: 0.04, unit: "1", source: "datasheet Table 21: lost motion at about +-4 % of the rated torque TN"}
   # Transmission error: input driven through one output turn at constant speed, output
@@ -157,7 +158,7 @@ simulation:
   steady_state_after_laps:
     value: 1.0
     unit: "1"
-    source: "issue 5: steady state after the first lap (after the start ramp)"
+    source: "design choice: the first lap at speed holds the transient of the start; steady state is read after it"
   divergence_error:
     value: 0.1
     unit: rad
