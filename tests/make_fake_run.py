@@ -114,6 +114,8 @@ def write_fake_run(run_dir: Path, duration: float = 1.0, dt: float = 1e-3,
     report_avg = np.array([3.66, 4.07, 2.48, 0.12, 0.02, 5.66e-4])  # seed Table 3 "Average"
     write_inertia(run_dir, InertiaResult(robot.home, slopes, protocol, m_fit, full, report_avg))
 
+    _fake_gear_experiments(run_dir, robot)
+
     results = dict(np.load(run_dir / "results.npz"))
     steady = 0.5 * duration
     m = metrics_mod.compute(results, robot, (steady, float(t[-1])))
@@ -141,6 +143,34 @@ def write_fake_run(run_dir: Path, duration: float = 1.0, dt: float = 1e-3,
     atomic_write_json(run_dir / "metrics.json", metrics)
     atomic_write_text(run_dir / "config.yaml", yaml.safe_dump(sc.resolved, sort_keys=False))
     return run_dir
+
+
+def _fake_gear_experiments(run_dir: Path, robot) -> None:
+    """stiffness.npz / transmission.npz in their layout: loops on each gear size's K1/K2/K3
+    curve with a small width, and a two-per-wave-generator-turn transmission error."""
+    from ur5_hd.harmonic_drive import StiffnessCurve
+    from ur5_hd.identification.stiffness import gear_joints, loop_torque, size_key
+
+    st, tr = {}, {}
+    for name in gear_joints(robot):
+        g = robot.gears[name]
+        key = size_key(name)
+        c = StiffnessCurve.of(g)
+        for tag, peak in (("", g.repeated_peak_torque), ("rated_", g.rated_torque)):
+            T = loop_torque(peak, 1.0, 1e-3)[1:]
+            s = c.torsion(T) + 2e-5 * np.sign(-np.gradient(T))
+            st[f"t_{tag}{key}"], st[f"torque_{tag}{key}"], st[f"torsion_{tag}{key}"] = (
+                np.arange(1, len(T) + 1) * 1e-3, T, s)
+        st[f"K_{key}"] = np.array([c.K1, c.K2, c.K3])
+        st[f"hysteresis_loss_{key}"] = np.array(4e-5)
+        st[f"lost_motion_{key}"] = np.array(2e-4)
+        st[f"lost_motion_torque_{key}"] = np.array(0.04 * g.rated_torque)
+        qw = np.linspace(-np.pi, np.pi, 4001)[:-1] * g.ratio
+        tr[f"motor_angle_{key}"] = qw
+        tr[f"error_{key}"] = 1e-4 * np.sin(2 * qw)
+        tr[f"peak_to_peak_{key}"] = np.array(2e-4)
+    atomic_savez(run_dir / "stiffness.npz", **st)
+    atomic_savez(run_dir / "transmission.npz", **tr)
 
 
 if __name__ == "__main__":

@@ -42,7 +42,7 @@ def _npz(run_dir, name):
 def test_every_figure_is_a_valid_nonblank_png_of_the_configured_size(run_dir):
     paths = plot_run(run_dir, quiet=True)
     assert [p.name for p in paths] == [s.name for s in FIGURES]
-    assert len(paths) == 11
+    assert len(paths) == 13
     for p in paths:
         raw = p.read_bytes()
         assert raw[:8] == b"\x89PNG\r\n\x1a\n", p
@@ -291,3 +291,21 @@ def test_missing_or_partial_run_folders_are_clear_errors(run_dir, tmp_path, caps
     assert len(plot_run(ok, quiet=True)) == len(FIGURES)
     assert main(["plot", "--run", str(tmp_path / "nothing")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_gear_experiment_figures_draw_the_run_data(run_dir, figures):
+    """fig8_stiffness: per size the TR loop's torsion [arcmin] / torque [Nm] as stored in
+    stiffness.npz; transmission_error: the error [arcmin] against q_w / N [deg]."""
+    arcmin = np.pi / (180 * 60)
+    st = _npz(run_dir, "stiffness.npz")
+    axes = figures["fig8_stiffness.png"].axes
+    for row, key in enumerate(("hfus20", "hfus14")):
+        x, y = _lines(axes[2 * row])[0]
+        np.testing.assert_allclose(x, st[f"torsion_{key}"] / arcmin)
+        np.testing.assert_allclose(y, st[f"torque_{key}"])
+    tr = _npz(run_dir, "transmission.npz")
+    axes = figures["transmission_error.png"].axes
+    for row, key in enumerate(("hfus20", "hfus14")):
+        x, y = _lines(axes[2 * row])[0]
+        np.testing.assert_allclose(x, np.rad2deg(tr[f"motor_angle_{key}"] / 100.0))
+        np.testing.assert_allclose(y, tr[f"error_{key}"] / arcmin)

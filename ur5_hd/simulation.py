@@ -477,6 +477,7 @@ def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False
     check_output_dir(out, overwrite)  # before computing (parent, --overwrite, ur5-hd marker)
     check_length(config)
     traj, inertia, gravity, J, J_identified, tau_g, notes = _inputs(config, use_cache, quiet)
+    gears = gear_experiments(config, use_cache, quiet)
     des = design(config, traj, J, tau_g, inertia=inertia, gravity=gravity, use_cache=use_cache)
     if not quiet:
         print(format_design(des, J_identified))
@@ -513,7 +514,7 @@ def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False
     else:
         print(format_metrics(m))
     figures = plots and config.output.figures
-    _write(out, overwrite, sc, results, m, traj, inertia, gravity, partial=partial,
+    _write(out, overwrite, sc, results, m, traj, inertia, gravity, gears, partial=partial,
            finish=None if partial else (lambda stage: _draw_outputs(stage, figures, video, quiet)))
     if partial:
         raise SimulationError(m["error"] + f"; partial result in '{out}' (marked PARTIAL)")
@@ -540,13 +541,24 @@ def _draw_outputs(stage: Path, figures: bool, video: bool, quiet: bool) -> None:
         write_report(stage)                                   # after the video: links it
 
 
+def gear_experiments(config: ScenarioConfig, use_cache: bool = True,
+                     quiet: bool = True) -> tuple[dict, dict]:
+    """The arrays of stiffness.npz and transmission.npz (cached): the gears' datasheet
+    experiments, part of every run folder and its figures."""
+    from ur5_hd.identification import stiffness, transmission
+
+    return (stiffness.identify_stiffness(config, use_cache=use_cache, quiet=quiet),
+            transmission.identify_transmission(config, use_cache=use_cache, quiet=quiet))
+
+
 def _write(out: Path, overwrite: bool, sc: Scenario, results: dict, metrics: dict, traj,
-           inertia, gravity, partial: bool, finish=None) -> None:
+           inertia, gravity, gears, partial: bool, finish=None) -> None:
     """Write the folder into a hidden staging sibling, let ``finish(folder)`` add the
     figures/report/video there, and rename it into place: an interrupted run leaves no
     folder, a finished one a complete folder."""
     from ur5_hd import identification as ident
     from ur5_hd import ik
+    from ur5_hd.identification import stiffness, transmission
 
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp"))
@@ -559,6 +571,8 @@ def _write(out: Path, overwrite: bool, sc: Scenario, results: dict, metrics: dic
         ik.write_trajectory(stage / "trajectory.npz", traj)
         ident.write_inertia(stage, inertia)
         ident.write_gravity(stage, gravity)
+        stiffness.write_stiffness(stage, gears[0])
+        transmission.write_transmission(stage, gears[1])
         if partial:
             atomic_write_text(stage / "PARTIAL", "This run diverged; the files hold the samples "
                               "before the divergence only. See metrics.json 'error'.\n")

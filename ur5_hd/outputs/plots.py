@@ -15,6 +15,8 @@ fig15_gravity.png              gravity torque along the reference, measured and 
 fig17_joint_tracking.png       joint tracking: desired vs actual, error per joint (17)
 fig18_workspace_motion.png     x, y, z desired vs actual; the path in the plane (18)
 fig19_workspace_error.png      position error norm [mm], steady-state window marked (19)
+fig8_stiffness.png             the gears' torque-torsion loops, input locked (like Figure 8)
+transmission_error.png         the gears' transmission error over one output turn
 motor_torques.png              motor torques tau_w = tau_ff + tau_fb, with TR/N, TM/N
 flexspline_torques.png         flexspline torques with the gears' TR and TM
 speeds.png                     joint and motor speeds against the UR5 / gear limits
@@ -616,6 +618,13 @@ def _build_speeds(run, st):
     return fig_speeds(r["t"], r["dq"], r["dq_w"], run.robot.limits.speed, _gears(run)[3], st)
 
 
+def _experiment(run: RunData, name: str) -> dict:
+    """The arrays of the gear experiment file ``name`` of the run folder (stiffness.npz,
+    transmission.npz; in :data:`~ur5_hd.outputs.run.NEEDS_PLOTS`)."""
+    with np.load(run.path / name) as z:
+        return {k: z[k] for k in z.files}
+
+
 FIGURES: tuple[FigureSpec, ...] = (
     FigureSpec("fig10_desired_workspace.png", "Desired workspace trajectory (seed Figure 10)",
                lambda run, st: fig_desired_workspace(run.trajectory["t"],
@@ -645,6 +654,11 @@ FIGURES: tuple[FigureSpec, ...] = (
     FigureSpec("speeds.png", "Joint and motor speeds against the limits", _build_speeds),
     FigureSpec("table3_inertia.png", "Inertia identification next to the seed's Table 3",
                lambda run, st: fig_inertia_table(inertia_table(run), st)),
+    FigureSpec("fig8_stiffness.png", "Gear stiffness loops, input locked (like seed Figure 8)",
+               lambda run, st: fig_stiffness(_experiment(run, "stiffness.npz"), run.robot, st)),
+    FigureSpec("transmission_error.png", "Gear transmission error over one output turn",
+               lambda run, st: fig_transmission(_experiment(run, "transmission.npz"),
+                                                run.robot, st)),
 )
 
 
@@ -658,7 +672,8 @@ def save_figure(fig: Figure, path: Path) -> Path:
 _JOB: tuple[RunData, Style, Path] | None = None  # what forked workers draw
 #: figures drawn from the inputs alone (no "partial run" banner)
 TRAJECTORY_ONLY = ("fig10_desired_workspace.png", "fig11_desired_joints.png",
-                   "fig15_gravity.png", "table3_inertia.png")
+                   "fig15_gravity.png", "table3_inertia.png", "fig8_stiffness.png",
+                   "transmission_error.png")
 
 
 def _draw(k: int) -> Path:

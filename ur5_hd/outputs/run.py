@@ -34,7 +34,8 @@ GRAVITY_KEYS = ("t", "q_ref", "tau_hold_model", "t_measured", "tau_hold_measured
 INERTIA_KEYS = ("q0", "slopes", "M_kk_protocol", "M_fit", "M_model", "report_average")
 
 #: what each consumer needs besides results.npz, metrics.json and config.yaml
-NEEDS_PLOTS = ("trajectory.npz", "gravity.npz", "inertia.npz", "inertia.csv")
+NEEDS_PLOTS = ("trajectory.npz", "gravity.npz", "inertia.npz", "inertia.csv",
+               "stiffness.npz", "transmission.npz")
 
 
 class RunFolderError(Ur5HdError, FileNotFoundError):
