@@ -96,6 +96,10 @@ identification:
   # J_i handed to the controller: protocol_average (the report's choice) | least_squares
   # (diagonal of the fitted M(q0)) | model (diagonal of MuJoCo's exact M(q0)).
   inertia_source: protocol_average
+  # tau_g handed to the controller along the path: measured (the report's choice, seed 6.2:
+  # a fit over the path phase through the hold_samples measured poses, residual against the
+  # model in metrics.json 'gravity') | model (MuJoCo's exact G(q) at every sample).
+  gravity_source: measured
 
 control:
   # Seed sections 5-6: per joint x = [q_w, dq_w, q, dq], u = tau_w; u = u_ff - K (x - x_des)

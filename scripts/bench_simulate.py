@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Speed of the closed-loop simulation (issue 5).
+"""Speed of the closed-loop simulation.
 
 Prints, for the default scenario (the start ramp + 2 laps), the median over ``--repeat`` runs
 of the wall time of the closed-loop loop, its real-time factor, and the ratio to bare MuJoCo
@@ -18,10 +18,12 @@ import time
 
 import mujoco
 
+from ur5_hd import pipeline
 from ur5_hd import simulation as S
 from ur5_hd.arm import Arm
 from ur5_hd.config import load_scenario
 from ur5_hd.control.controller import Controller
+from ur5_hd.control.design import design
 from ur5_hd.model import build_model
 
 
@@ -32,8 +34,9 @@ def main() -> None:
     args = ap.parse_args()
     sc = load_scenario(None, args.overrides)
     cfg = sc.config
-    traj, _, _, J, _, tau_g, _ = S._inputs(cfg, True, True)
-    des = S.design(cfg, traj, J, tau_g)
+    inp = pipeline.inputs(cfg)
+    traj = inp.trajectory
+    des = design(cfg, traj, inp.J, inp.gravity_used.tau_g, tau_g_rates=inp.gravity_used.rates)
     n = len(traj.t)
     loop_t, bare_t = [], []
     for _ in range(args.repeat):

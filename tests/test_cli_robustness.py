@@ -109,11 +109,11 @@ def test_overwrite_replaces_a_marked_folder(tmp_path):
 
 def test_cli_ik_and_simulate_refuse_a_user_folder_before_computing(tmp_path, monkeypatch,
                                                                    capsys):
-    from ur5_hd import ik, simulation
+    from ur5_hd import ik, pipeline
 
     user = _user_folder(tmp_path / "ow")
     monkeypatch.setattr(ik, "solve_trajectory", _boom)
-    monkeypatch.setattr(simulation, "_inputs", _boom)
+    monkeypatch.setattr(pipeline, "inputs", _boom)
     for cmd in (["ik"], ["simulate", "--no-plots"]):
         assert main(cmd + ["--quiet", "--out", str(user), "--overwrite"]) == 2
         err = capsys.readouterr().err
@@ -142,13 +142,13 @@ def test_cli_ik_writes_a_marked_timestamped_folder_and_reruns_into_it(tmp_path, 
 # ---- #2 OS errors: one line, checked before computing ----------------------------------
 
 def test_output_under_a_file_fails_before_computing(tmp_path, monkeypatch, capsys):
-    from ur5_hd import ik, simulation
+    from ur5_hd import ik, pipeline
     from ur5_hd.identification import inertia
 
     afile = tmp_path / "o.txt"
     afile.write_text("x")
     monkeypatch.setattr(ik, "solve_trajectory", _boom)
-    monkeypatch.setattr(simulation, "_inputs", _boom)
+    monkeypatch.setattr(pipeline, "inputs", _boom)
     monkeypatch.setattr(inertia, "identify_inertia", _boom)
     for cmd in (["ik"], ["simulate", "--no-plots"], ["identify", "inertia"]):
         for out in (afile / "sub", afile / "sub" / "deeper"):
@@ -293,7 +293,7 @@ def test_identify_refuses_other_folders(tmp_path, monkeypatch, capsys):
 
 
 def test_identify_default_folder_is_per_scenario():
-    from ur5_hd.identification.cli import default_out
+    from ur5_hd.commands.identify import default_out
 
     assert default_out(load_scenario().config) == Path("runs") / "identify-default"
 

@@ -122,7 +122,7 @@ def test_protocol_bias_is_the_coupling_term(config, result, e):
     rec = inert.ramp_experiment(arm, config, ident.q0, a, ident.measure_time)
     est = inert.protocol_estimate(rec, 0.05, 0.05)
     acc = rec.acceleration[rec.window(0.05, 0.05)].mean(axis=0)
-    predicted = result.M_model @ acc / acc
+    predicted = np.abs(result.M_model @ acc / acc)           # the protocol records magnitudes
     np.testing.assert_allclose(est, predicted, rtol=0.01)
     assert np.abs(predicted / np.diag(result.M_model) - 1).max() > 0.5   # a real bias
     full = inert.protocol_estimate(rec, ident.measure_time, ident.measure_window)

@@ -14,7 +14,7 @@ from ur5_hd.control import lqr
 from ur5_hd.control.linear_model import joint_model, joint_models, zoh
 from ur5_hd.harmonic_drive import drives
 from ur5_hd.model import build_model
-from ur5_hd.simulation import steps_per_period
+from ur5_hd.identification.rig import steps_per_period
 
 @pytest.fixture(scope="module")
 def scenario():
@@ -339,7 +339,7 @@ def test_default_design_stable_in_both_friction_states(moving, nsub, period):
 def test_feedback_false_does_not_trip_the_gate(moving):
     """control.feedback false: the check sees the open-loop plant (unstable, which would
     fail the gate) and design() does not raise; the note says it is not gated."""
-    from ur5_hd import simulation as sim
+    from ur5_hd.control import design as sim
 
     traj = moving[0]
     sc = load_scenario(overrides=["control.feedback=false", "control.stability_check=error",

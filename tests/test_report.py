@@ -129,7 +129,7 @@ def test_real_short_run_through_the_whole_pipeline(tmp_path):
 
     from ur5_hd.config import load_scenario
     from ur5_hd.outputs.video import render_run
-    from ur5_hd.simulation import run_folder
+    from ur5_hd.pipeline import run_folder
 
     sc = load_scenario(None, ["trajectory.laps=0.25", "output.figure_size_px=[300,200]",
                               "output.figure_dpi=40", "identification.hold_samples=3"])

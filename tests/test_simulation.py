@@ -14,7 +14,7 @@ from ur5_hd.cli import main
 from ur5_hd.config import load_scenario
 from ur5_hd.errors import OutputExistsError, SimulationError
 from ur5_hd.model import build_model
-from ur5_hd.simulation import run_folder
+from ur5_hd.pipeline import run_folder
 
 KEYS = ("t", "q", "dq", "q_des", "dq_des", "q_w", "dq_w", "q_w_des", "tau_w", "tau_ff", "tau_fb",
         "tau_spring", "ee_pos", "ee_pos_des", "ee_rot", "ee_rot_des")
@@ -207,7 +207,7 @@ def test_precomputed_law_equals_the_direct_formula(robot):
 
 def test_timestep_must_divide_the_control_period():
     from ur5_hd.errors import ConfigError
-    from ur5_hd.simulation import steps_per_period
+    from ur5_hd.identification.rig import steps_per_period
 
     with pytest.raises(ConfigError, match="robot.physics.timestep"):
         steps_per_period(load_scenario(None, ["robot.physics.timestep=3.0e-5"]).config)
@@ -324,7 +324,7 @@ def test_too_short_trajectory_is_a_config_error(tmp_path):
     with pytest.raises(ConfigError, match=r"trajectory\.laps.*at least 0\.003 laps"):
         run_folder(sc, tmp_path / "x", quiet=True)
     assert not (tmp_path / "x").exists()
-    from ur5_hd.simulation import check_length
+    from ur5_hd.control.design import check_length
 
     check_length(load_scenario(None, ["trajectory.start=abrupt",
                                       "trajectory.laps=0.003"]).config)
@@ -332,7 +332,7 @@ def test_too_short_trajectory_is_a_config_error(tmp_path):
 
 def test_steady_state_window_needs_one_lap():
     """Window = [ramp + after-laps laps, end]; shorter than one lap (2 s) -> no window."""
-    from ur5_hd.simulation import steady_state_window
+    from ur5_hd.metrics import steady_state_window
 
     cfg = load_scenario().config                              # ramp 1 s, 2 s laps, after 1
     w, why = steady_state_window(cfg, 5.0)
@@ -361,7 +361,7 @@ def test_metrics_steady_state_null_without_window(robot):
 
 def test_non_positive_inertias_are_all_listed():
     from ur5_hd.errors import ConfigError
-    from ur5_hd.simulation import controller_inertias
+    from ur5_hd.control.design import controller_inertias
 
     J, note = controller_inertias([1.0, -2.0, 3.0, 0.5, -0.1, 1e-3], "protocol_average")
     np.testing.assert_array_equal(J, [1.0, 2.0, 3.0, 0.5, 0.1, 1e-3])

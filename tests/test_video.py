@@ -13,7 +13,7 @@ from make_fake_run import write_fake_run
 from ur5_hd.cli import main
 from ur5_hd.config import load_robot
 from ur5_hd.model import build_model
-from ur5_hd.outputs import cli as outputs_cli
+from ur5_hd.commands import outputs as outputs_cli
 from ur5_hd.outputs import gl
 from ur5_hd.outputs.run import RunFolderError
 from ur5_hd.outputs.video import frame_times, render_run

@@ -572,7 +572,9 @@ class IdentificationConfig:
     averaged over the last ``hold_read_window`` [s]. Each hold starts with the springs
     carrying the model's hold torque (``hold_start: model``, settles at once) or unloaded
     (``unloaded``: the arm is released and the controller must find the torque; needs
-    ``hold_time`` of about 1 s)."""
+    ``hold_time`` of about 1 s). ``gravity_source`` picks the tau_g handed to the controller:
+    a phase fit through the measured hold torques (``measured``) or MuJoCo's exact G(q)
+    (``model``)."""
 
     q0_deg: Annotated[Vec6, Unit("deg")]
     slopes: Annotated[tuple[Vec6, ...], Unit("rad/s^2")]
@@ -588,6 +590,7 @@ class IdentificationConfig:
     hold_integral_bandwidth: Annotated[float, Unit("Hz")]
     hold_start: Literal["model", "unloaded"]
     inertia_source: Literal["protocol_average", "least_squares", "model"] = "protocol_average"
+    gravity_source: Literal["measured", "model"] = "measured"
 
     def __post_init__(self):
         if len(self.slopes) < 1:

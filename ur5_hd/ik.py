@@ -1,7 +1,7 @@
 """Inverse kinematics of the desired trajectory with mink, and exact joint derivatives.
 
 Seed section 3 solves the IK of the ellipse with MATLAB's generalizedInverseKinematics from
-the home configuration. Here (issue 3):
+the home configuration. Here:
 
 * **Pose IK** (:class:`ur5_hd.pose_ik.FlangeIK`, :class:`ur5_hd.pose_ik.PreciseFrameTask`): mink on the *rigid* model (``build_model(robot,
   flexible=False)``, hinges ``joint1..6`` = q): a FrameTask on site ``flange`` (position
@@ -28,25 +28,23 @@ the home configuration. Here (issue 3):
       d4q = Q'''' phi1^4 + 6 Q''' phi1^2 phi2 + Q'' (3 phi2^2 + 4 phi1 phi3) + Q' phi4
 
 Results are cached (:mod:`ur5_hd.cache`) by a digest of the trajectory and ik sections and
-the robot's kinematics and limits.
+the robot's kinematics and limits. The ``ur5-hd ik`` command is :mod:`ur5_hd.commands.ik`, its
+printed check :mod:`ur5_hd.outputs.text`.
 """
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
-import mujoco
 import numpy as np
 
 from ur5_hd import trajectory as tr
 from ur5_hd.cache import cached
-from ur5_hd.config import N_JOINTS, RobotConfig, ScenarioConfig, digest
+from ur5_hd.config import N_JOINTS, ScenarioConfig, digest
 from ur5_hd.errors import TrajectoryError
 from ur5_hd.io import atomic_savez
 from ur5_hd.progress import Progress, say
-from ur5_hd.rotations import rotation_angle
 from ur5_hd.trajectory import JointTrajectory
 
 if TYPE_CHECKING:  # mink is imported only when an IK is solved (ur5_hd.pose_ik)
@@ -295,84 +293,3 @@ def load_trajectory(path: str | Path) -> JointTrajectory:
         if missing:
             raise TrajectoryError(f"{path}: not a trajectory file (missing arrays {missing})")
         return JointTrajectory(**{k: z[k] for k in TRAJECTORY_KEYS})
-
-
-class Summary(NamedTuple):
-    """Checks of a joint trajectory against the desired pose and the UR5 limits."""
-
-    position_residual: float     #: max |p(q) - p_des| [m]
-    orientation_residual: float  #: max rotation angle of R_des^T R(q) [rad]
-    q_min: np.ndarray            #: (6,) [rad]
-    q_max: np.ndarray            #: (6,) [rad]
-    dq_peak: np.ndarray          #: (6,) max |dq| [rad/s]
-    ddq_peak: np.ndarray         #: (6,) max |ddq| [rad/s^2]
-    sigma_min: float             #: smallest singular value of J along the path [m]
-    sigma_min_time: float        #: where [s]
-
-
-def summarize(robot: RobotConfig, traj: JointTrajectory) -> Summary:
-    """Forward kinematics of the rigid model at every sample, and the joint ranges."""
-    from ur5_hd.model import build_model
-
-    m = build_model(robot, flexible=False)
-    d = mujoco.MjData(m)
-    site = m.site("flange").id
-    jp, jr = np.zeros((3, 6)), np.zeros((3, 6))
-    ep = er = 0.0
-    sig = np.empty(len(traj.t))
-    for k in range(len(traj.t)):
-        d.qpos[:] = traj.q[k]
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_comPos(m, d)
-        ep = max(ep, float(np.linalg.norm(d.site_xpos[site] - traj.pos_des[k])))
-        er = max(er, rotation_angle(traj.rot_des[k].T @ d.site_xmat[site].reshape(3, 3)))
-        mujoco.mj_jacSite(m, d, jp, jr, site)
-        sig[k] = np.linalg.svd(np.vstack([jp, jr]), compute_uv=False)[-1]
-    k = int(np.argmin(sig))
-    return Summary(ep, er, traj.q.min(0), traj.q.max(0), np.abs(traj.dq).max(0),
-                   np.abs(traj.ddq).max(0), float(sig[k]), float(traj.t[k]))
-
-
-def format_summary(robot: RobotConfig, traj: JointTrajectory, s: Summary) -> str:
-    """Human-readable summary printed by ``ur5-hd ik``."""
-    lim = robot.limits
-    lines = [
-        f"trajectory: {len(traj.t)} samples, t = 0 .. {traj.t[-1]:.3f} s",
-        f"pose residual: max {s.position_residual:.2e} m, {s.orientation_residual:.2e} rad",
-        f"smallest singular value of the flange Jacobian: {s.sigma_min:.4f} m at t = "
-        f"{s.sigma_min_time:.3f} s",
-        "joint   min [deg]   max [deg]   limit [deg]   peak speed [deg/s] (limit)   "
-        "peak accel [deg/s^2] (no UR5 limit)",
-    ]
-    for j in range(N_JOINTS):
-        lines.append(
-            f"  {j + 1}   {np.rad2deg(s.q_min[j]):9.2f}   {np.rad2deg(s.q_max[j]):9.2f}   "
-            f"{'+-%g' % lim.position_deg[j]:>11}   {np.rad2deg(s.dq_peak[j]):9.2f} ({lim.speed_deg_s[j]:g}, "
-            f"{100 * s.dq_peak[j] / lim.speed[j]:4.1f} %)      {np.rad2deg(s.ddq_peak[j]):10.2f}")
-    return "\n".join(lines)
-
-
-def default_out(config) -> Path:
-    """Default ``ur5-hd ik`` folder: ``runs/ik-<scenario name>-<UTC time stamp>``."""
-    from ur5_hd.io import timestamped
-
-    return timestamped(f"ik-{config.name}")
-
-
-def cli_ik(args) -> int:
-    """``ur5-hd ik``: solve, write DIR/trajectory.npz and print the summary. The folder is
-    checked before solving (exists without --overwrite, not an ur5-hd folder, bad parent)."""
-    from ur5_hd.config import load_scenario
-    from ur5_hd.io import check_output_dir, prepare_output_dir
-
-    sc = load_scenario(args.config, args.overrides)
-    out = Path(args.out) if args.out is not None else default_out(sc.config)
-    check_output_dir(out, args.overwrite)
-    t0 = time.perf_counter()
-    traj = solve_trajectory(sc.config, use_cache=not args.no_cache, quiet=args.quiet)
-    elapsed = time.perf_counter() - t0
-    prepare_output_dir(out, overwrite=args.overwrite, kind="ik")
-    path = write_trajectory(out / "trajectory.npz", traj)
-    print(format_summary(sc.robot, traj, summarize(sc.robot, traj)))
-    print(f"solved in {elapsed:.2f} s; wrote {path}")
-    return 0

@@ -1,9 +1,16 @@
-"""Atomic output helpers: nothing is ever left half-written.
+"""Atomic outputs, files and folders: nothing is ever left half-written or half-replaced.
 
-Every output folder ur5-hd creates (a ``simulate`` run, ``ik``, ``identify``) carries the
-marker file :data:`MARKER`; ``--overwrite`` deletes only such a folder, never one the user
-made. The ``check_*`` functions run before any computing, so that a bad ``--out`` fails at
-once.
+Files: :func:`atomic_write_bytes` and its text/JSON/npz forms write a hidden temporary file
+next to the target and rename it into place.
+
+Folders: every command that writes a folder (``simulate``, ``ik``, ``identify``) fills it
+inside :func:`staged_output_dir`: a hidden staging sibling ``.<name>.<random>.tmp/<name>``
+that is renamed into place only when everything is written, so an interrupt (Ctrl-C, an
+error in a writer) leaves the old folder as it was, or no folder, never a partial one. An
+existing folder is swapped out by two renames with SIGINT held back between them, and
+deleted after. Every output folder carries the marker file :data:`MARKER`; ``--overwrite``
+replaces only such a folder, never one the user made. The ``check_*`` functions run before
+any computing, so that a bad ``--out`` fails at once.
 """
 
 from __future__ import annotations
@@ -13,7 +20,9 @@ import io
 import json
 import os
 import shutil
+import signal
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -138,13 +147,12 @@ def remove_output_dir(path: Path) -> None:
 
 
 def prepare_output_dir(path: Path, overwrite: bool, kind: str = "output") -> Path:
-    """Create a fresh, marked output folder of ``kind``. An existing ``path`` is an error
-    unless ``overwrite``; then it is replaced only if it is an ur5-hd output folder."""
+    """Create a fresh, empty, marked output folder of ``kind`` (staged and renamed into
+    place, like every output folder). An existing ``path`` is an error unless ``overwrite``;
+    then it is replaced only if it is an ur5-hd output folder."""
     path = check_output_dir(path, overwrite)
-    if path.exists() or path.is_symlink():
-        remove_output_dir(path)
-    path.mkdir()
-    mark_output_dir(path, kind)
+    with staged_output_dir(path, kind, overwrite):
+        pass
     return path
 
 
@@ -159,17 +167,86 @@ def make_temp_output_dir(out: Path, kind: str) -> Path:
     return tmp
 
 
+class _SignalsHeld:
+    """Hold SIGINT/SIGTERM back (delivered on exit) so that a rename pair is not split by
+    Ctrl-C; a no-op off the main thread or where signal masks do not exist."""
+
+    SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+    def __enter__(self):
+        try:
+            self.old = signal.pthread_sigmask(signal.SIG_BLOCK, self.SIGNALS)
+        except (AttributeError, ValueError, OSError):
+            self.old = None
+        return self
+
+    def __exit__(self, *exc):
+        if self.old is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, self.old)
+        return False
+
+
 def replace_output_dir(tmp: Path, out: Path, overwrite: bool) -> Path:
     """Rename the folder ``tmp`` to ``out``; an existing ``out`` is replaced only with
-    ``overwrite`` and only if it is an ur5-hd output folder."""
+    ``overwrite`` and only if it is an ur5-hd output folder. The old folder is first renamed
+    into a hidden sibling and deleted once the new one is in place (signals held between the
+    two renames): at every moment ``out`` is either the whole old folder or the whole new
+    one."""
     out = Path(out)
-    if out.exists() or out.is_symlink():
-        if not overwrite:
-            raise OutputExistsError(f"output folder '{out}' exists; pass --overwrite to replace "
-                                    "it or choose another --out")
-        remove_output_dir(out)
-    os.replace(tmp, out)
+    if not (out.exists() or out.is_symlink()):
+        os.replace(tmp, out)
+        return out
+    if not overwrite:
+        raise OutputExistsError(f"output folder '{out}' exists; pass --overwrite to replace "
+                                "it or choose another --out")
+    if not is_output_dir(out):
+        raise _refuse(out)
+    trash = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".old"))
+    with _SignalsHeld():
+        os.replace(out, trash / out.name)
+        try:
+            os.replace(tmp, out)
+        except BaseException:
+            os.replace(trash / out.name, out)  # put the old folder back
+            trash.rmdir()
+            raise
+    shutil.rmtree(trash, ignore_errors=True)
     return out
+
+
+@contextmanager
+def staged_output_dir(out: Path, kind: str, overwrite: bool,
+                      keep_except: tuple[str, ...] | None = None):
+    """Fill the output folder ``out`` atomically. Yields a marked staging folder with the
+    same name as ``out`` (inside a hidden sibling ``.<name>.<random>.tmp``, so files that
+    name their folder, like report.md, see the final name); on normal exit it replaces
+    ``out`` (:func:`replace_output_dir`); on any exception, KeyboardInterrupt included, the
+    stage is deleted and ``out`` is left as it was.
+
+    ``keep_except``: for a folder several commands add to (the identify folder), the files
+    of an existing ``out`` other than these are copied into the stage first, so that the
+    replacement holds the old files and the new ones (the caller has checked the folder with
+    :func:`check_shared_dir`)."""
+    out = Path(out)
+    ensure_parent(out)
+    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp"))
+    stage = tmp / out.name
+    try:
+        if keep_except is not None and is_output_dir(out):
+            top = out.resolve()
+            shutil.copytree(out, stage, symlinks=True,
+                            ignore=lambda d, names: [n for n in names if Path(d).resolve() == top
+                                                     and n in keep_except])
+        else:
+            stage.mkdir()
+        stage.chmod(0o777 & ~_umask())
+        mark_output_dir(stage, kind)  # --overwrite may replace only marked folders
+        yield stage
+        replace_output_dir(stage, out, overwrite or keep_except is not None)
+        tmp.rmdir()
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
 
 
 def check_shared_dir(path: Path, kind: str, files: tuple[str, ...], overwrite: bool) -> Path:
@@ -192,15 +269,6 @@ def check_shared_dir(path: Path, kind: str, files: tuple[str, ...], overwrite: b
             raise OutputExistsError(f"'{path / clash[0]}' exists; pass --overwrite to replace "
                                     f"{', '.join(files)} (the folder's other files are kept) or "
                                     "choose another --out")
-    return path
-
-
-def prepare_shared_dir(path: Path, kind: str, files: tuple[str, ...], overwrite: bool) -> Path:
-    """:func:`check_shared_dir`, then create and mark the folder if it does not exist."""
-    path = check_shared_dir(path, kind, files, overwrite)
-    if not path.exists():
-        path.mkdir()
-        mark_output_dir(path, kind)
     return path
 
 

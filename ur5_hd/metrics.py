@@ -3,7 +3,7 @@
 Tracking errors: per joint ``e = q - q_des`` [rad]; workspace position error
 ``|ee_pos - ee_pos_des|`` [mm]; orientation error, the angle of ``R_des^T R`` [mrad]; each as
 max and RMS over the whole run and over the steady-state window (``steady_state`` is null
-without one). Bookkeeping against the
+without one, :func:`steady_state_window`). Bookkeeping against the
 gears and the arm: peak flexspline torque per joint vs the datasheet's repeated peak torque
 TR and momentary peak torque TM, peak motor (input) speed vs the maximum input speed, peak
 joint speed vs the UR5 speed limit and peak flexspline torque vs the UR5 joint torque limit;
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ur5_hd.config import RobotConfig
+from ur5_hd.config import RobotConfig, ScenarioConfig
 from ur5_hd.rotations import rotation_angles
 
 
@@ -81,7 +81,7 @@ def compute(results: dict, robot: RobotConfig,
     """All tracking and limit figures of a run. The steady state is the samples with
     ``start <= t <= end`` of ``steady_window`` [s]; ``steady_state`` is None (JSON null)
     when there is no window (None; the caller says why:
-    :func:`ur5_hd.simulation.steady_state_window`) or it holds no sample."""
+    :func:`steady_state_window`) or it holds no sample."""
     t = results["t"]
     out = {"whole_run": tracking(results, np.ones_like(t, dtype=bool)), "steady_state": None}
     if steady_window is not None:
@@ -93,3 +93,37 @@ def compute(results: dict, robot: RobotConfig,
     out["limits"] = table
     out["warnings"] = warnings
     return out
+
+
+def steady_state_start(config: ScenarioConfig) -> float:
+    """Start of the steady-state window [s]: after the start ramp and the first
+    ``simulation.steady_state_after_laps`` laps at speed."""
+    from ur5_hd.trajectory import ramp_time
+
+    tc = config.trajectory
+    return ramp_time(tc) + config.simulation.steady_state_after_laps * 2 * np.pi / tc.angular_velocity
+
+
+def steady_state_window(config: ScenarioConfig, t_end: float) -> tuple[dict, str | None]:
+    """The steady-state window of a run whose last sample is at ``t_end`` [s]: from
+    :func:`steady_state_start` to ``t_end``, and it must last at least one lap
+    (2 pi / ``trajectory.angular_velocity`` [s], less half a sample period for rounding);
+    otherwise there are no steady-state statistics. Returns the metrics.json description
+    (``start``/``end`` [s], or None for both when there is no window) and None, or the
+    warning that says why there is no window."""
+    tc = config.trajectory
+    lap = 2 * np.pi / tc.angular_velocity
+    start = steady_state_start(config)
+    after = config.simulation.steady_state_after_laps
+    info = {"start": start, "end": float(t_end),
+            "definition": f"after the start ramp and the first {after:g} lap(s) at speed, "
+                          "to the end of the run; at least one lap long",
+            "minimum_length_s": lap}
+    if t_end - start >= lap - 0.5 * config.control_period:
+        return info, None
+    info["start"] = info["end"] = None
+    why = (f"no steady-state statistics (steady_state: null): the window from t = {start:g} s "
+           f"(after the start ramp and {after:g} lap(s)) to the end of the run at t = "
+           f"{t_end:g} s is shorter than one lap ({lap:g} s); run at least trajectory.laps = "
+           f"{after + 1:g} laps (or lower simulation.steady_state_after_laps)")
+    return info, why

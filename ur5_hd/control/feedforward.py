@@ -26,10 +26,11 @@ flexspline must apply to the link along the reference:
    ``c_sym tanh(v / v_s) + (C+ + C-) / 2``.
 
 Derivatives of ``tau_link`` need d3q, d4q (from the trajectory's exact derivatives) and the
-time derivatives of tau_g / tau_id along the path. Both are smooth, exactly computed samples
-(gravity identification / inverse dynamics at machine precision), so 7-point (6th order)
-finite-difference stencils of the samples are accurate to ~1e-9 of their size; they are not
-differences of noisy data.
+time derivatives of tau_g / tau_id along the path. The measured gravity (the default) is a
+phase fit whose time derivatives are exact (``tau_g_rates``). The model's gravity and the
+inverse dynamics are smooth, exactly computed samples (machine precision), so 7-point (6th
+order) finite-difference stencils of the samples are accurate to ~1e-9 of their size; they
+are not differences of noisy data.
 
 Zero-order hold: the controller holds each torque for a control period. ``hold: average``
 holds the mean of the feedforward over the period (trapezoid of its two end samples, error
@@ -150,7 +151,7 @@ def coulomb_compensation(drives, dtheta: np.ndarray, smoothing_speed: float) -> 
 
 
 def compute(traj, drives: tuple[HarmonicDrive, ...], *, mode: FeedforwardMode,
-            torsion: TorsionMode, J=None, tau_g=None, rigid_model=None,
+            torsion: TorsionMode, J=None, tau_g=None, tau_g_rates=None, rigid_model=None,
             friction: bool = False, smoothing_speed: float | None = None,
             hold: Literal["average", "sample"] = "average") -> Feedforward:
     """The feedforward along ``traj`` (a :class:`~ur5_hd.trajectory.JointTrajectory`).
@@ -160,6 +161,9 @@ def compute(traj, drives: tuple[HarmonicDrive, ...], *, mode: FeedforwardMode,
         drives: The six joints' gears.
         mode: ``report`` (needs ``J`` (6,) [kg m^2] and ``tau_g`` (n, 6) [Nm]) or
             ``inverse_dynamics`` (needs ``rigid_model``).
+        tau_g_rates: ``(dtau_g, ddtau_g)`` (n, 6) [Nm/s, Nm/s^2] when tau_g comes from a
+            function of time with exact derivatives (the measured gravity's phase fit);
+            None: the stencils of :func:`sample_derivatives` on the samples.
         torsion: ``linear`` (k_f = K1) or ``nonlinear`` (inverse K1/K2/K3 curve).
         friction: Add the Coulomb compensation.
         smoothing_speed: v_s of the compensation [rad/s at the gear output]
@@ -174,7 +178,8 @@ def compute(traj, drives: tuple[HarmonicDrive, ...], *, mode: FeedforwardMode,
             raise ValueError("the report feedforward needs J and tau_g")
         J = np.asarray(J, dtype=float)
         tau_g = np.asarray(tau_g, dtype=float)
-        dg, ddg = sample_derivatives(tau_g, dt)
+        dg, ddg = (sample_derivatives(tau_g, dt) if tau_g_rates is None
+                   else (np.asarray(r, dtype=float) for r in tau_g_rates))
         tau = J * ddq - tau_g
         dtau = J * np.asarray(traj.d3q) - dg
         ddtau = J * np.asarray(traj.d4q) - ddg

@@ -11,12 +11,11 @@ The sign convention of the gravity torques is stated in :mod:`.gravity`
 (``tau_g = -tau_hold``).
 """
 
-from ur5_hd.identification.cli import cli_identify
 from ur5_hd.identification.gravity import (GravityResult, gravity_torque, hold_torque_model,
                                            identify_gravity, write_gravity)
 from ur5_hd.identification.inertia import (InertiaResult, identify_inertia, joint_inertias,
                                            write_inertia)
 
-__all__ = ["GravityResult", "InertiaResult", "cli_identify", "gravity_torque",
+__all__ = ["GravityResult", "InertiaResult", "gravity_torque",
            "hold_torque_model", "identify_gravity", "identify_inertia", "joint_inertias",
            "write_gravity", "write_inertia"]

@@ -25,6 +25,15 @@ at rest, whatever friction does on the motor side); the guess only shortens the 
 With the model's guess the arm does not move at all, which checks that the flexible
 model's static equilibrium is the rigid model's G(q) (axes, signs, masses); the unloaded
 start (tested) shows that the hold controller finds the same torques on its own.
+
+What the controller uses (``identification.gravity_source: measured``, the report's choice):
+the reference is q(t) = Q(phi(t)) with Q 2 pi-periodic in the path phase phi (seed section 3;
+the start ramp only slows phi down), so tau_g along the path is a periodic function of phi
+alone. :func:`fit_phase` fits a trigonometric series in phi through the measured poses, one
+per joint, its number of harmonics chosen by leave-one-out cross-validation over the poses
+(the measurements alone decide how much of the shape they resolve; the model is not used);
+:func:`along_path` evaluates it and its exact time derivatives (chain rule with phi', phi'')
+for the feedforward.
 """
 
 from __future__ import annotations
@@ -42,13 +51,14 @@ from ur5_hd.identification import rig
 from ur5_hd.io import atomic_savez
 from ur5_hd.model import build_model
 from ur5_hd.progress import Progress
+from ur5_hd.trajectory import Phase
 
 ALGORITHM = "gravity-2"
 #: identification fields the gravity result provably does not depend on (the inertia
 #: experiment's settings and the choice of J_i; tests/test_identification.py checks the
 #: result is unchanged when they change); every other field is in the key
 KEY_EXCLUDES = ("q0_deg", "slopes", "report_average", "measure_time", "measure_window",
-                "fit_duration", "inertia_source")
+                "fit_duration", "inertia_source", "gravity_source")
 
 
 class GravityResult(NamedTuple):
@@ -185,22 +195,75 @@ def agreement(result: GravityResult) -> tuple[float, float]:
     return float(diff), float(np.abs(result.tau_hold_model).max())
 
 
-def summary(result: GravityResult, hold_start: str = "model") -> str:
-    """Human-readable comparison of experiment and model (printed by the CLI)."""
-    diff, peak = agreement(result)
-    start = ("each hold started with the springs carrying the model's torque (the arm stays "
-             "at rest: the flexible model's equilibrium is the rigid model's G)"
-             if hold_start == "model" else
-             "each hold started with unloaded springs (the arm released; the controller "
-             "found the torques)")
-    tau = result.tau_hold_model
-    lines = [f"gravity: model hold torques for {len(result.t)} samples, experiment for "
-             f"{len(result.t_measured)}",
-             "peak |tau_hold| per joint [Nm]: "
-             + " ".join(f"{x:.4g}" for x in np.abs(tau).max(axis=0)),
-             f"experiment vs model: largest difference {diff:.3g} Nm = "
-             f"{100 * diff / peak:.3g} % of the largest joint torque ({peak:.4g} Nm);",
-             f"  {start}",
-             "sign: tau_hold is the torque the joint applies to hold its link; the report's "
-             "tau_g = -tau_hold"]
-    return "\n".join(lines)
+class PhaseFit(NamedTuple):
+    """Per-joint trigonometric series ``tau_g(phi) = c_0 + sum_{k=1..K_j} (c_2k-1 cos k phi
+    + c_2k sin k phi)`` [Nm], phi the path phase [rad].
+
+    Attributes:
+        harmonics: (6,) K_j of each joint [1].
+        coeffs: (6, 2 max(K) + 1) coefficients [Nm] (zero beyond 2 K_j + 1).
+        loo_rms: (6,) leave-one-out RMS residual of the chosen series at the poses [Nm].
+    """
+
+    harmonics: np.ndarray
+    coeffs: np.ndarray
+    loo_rms: np.ndarray
+
+    def derivative(self, phi: np.ndarray, order: int = 0) -> np.ndarray:
+        """``d^order tau_g / dphi^order`` at phases ``phi`` [rad]: (n, 6) [Nm/rad^order]."""
+        phi = np.asarray(phi, dtype=float)
+        return _basis(phi, (self.coeffs.shape[1] - 1) // 2, order) @ self.coeffs.T
+
+
+def _basis(phi: np.ndarray, K: int, order: int = 0) -> np.ndarray:
+    """(n, 2K+1) columns 1, cos k phi, sin k phi (k = 1..K), differentiated ``order`` times."""
+    cols = [np.full_like(phi, 1.0 if order == 0 else 0.0)]
+    for k in range(1, K + 1):
+        shift = order * np.pi / 2                       # d/dphi cos(k phi) = k cos(k phi + pi/2)
+        cols += [k ** order * np.cos(k * phi + shift), k ** order * np.sin(k * phi + shift)]
+    return np.column_stack(cols)
+
+
+def fit_phase(phi: np.ndarray, tau: np.ndarray) -> PhaseFit:
+    """Fit :class:`PhaseFit` through torques ``tau`` (m, 6) [Nm] measured at path phases
+    ``phi`` (m,) [rad].
+
+    For each joint, the series with K = 0 .. (m - 2) // 2 harmonics (at least one equation
+    more than unknowns, so that leaving one pose out still leaves a determined fit) is fitted
+    by least squares and scored by its leave-one-out residual ``r_i / (1 - H_ii)`` (H the hat
+    matrix: the exact residual at pose i of the fit without pose i); the K with the smallest
+    RMS score is kept. A series the poses do not determine (H_ii = 1, rank deficient) is
+    skipped."""
+    phi = np.asarray(phi, dtype=float)
+    tau = np.atleast_2d(np.asarray(tau, dtype=float))
+    m = len(phi)
+    best_K = np.zeros(N_JOINTS, dtype=int)
+    best = np.full(N_JOINTS, np.inf)
+    fits = {}
+    for K in range(0, max(0, (m - 2) // 2) + 1):
+        A = _basis(phi, K)
+        if np.linalg.matrix_rank(A) < A.shape[1]:
+            break
+        x = np.linalg.lstsq(A, tau, rcond=None)[0]
+        fits[K] = x
+        if m <= A.shape[1]:                              # one pose: the constant through it
+            score = np.zeros(N_JOINTS)
+        else:
+            h = np.einsum("ij,ji->i", A, np.linalg.pinv(A))
+            if np.any(h > 1 - 1e-9):
+                continue
+            score = np.sqrt(np.mean(((tau - A @ x) / (1 - h)[:, None]) ** 2, axis=0))
+        better = score < best
+        best_K[better], best[better] = K, score[better]
+    coeffs = np.zeros((N_JOINTS, 2 * int(best_K.max()) + 1))
+    for j, K in enumerate(best_K):
+        coeffs[j, :2 * K + 1] = fits[int(K)][:, j]
+    return PhaseFit(best_K, coeffs, best)
+
+
+def along_path(fit: PhaseFit, ph: Phase) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """tau_g [Nm], its first and second time derivatives [Nm/s, Nm/s^2] (each (n, 6)) along
+    the phase profile ``ph``: F(phi), F' phi', F'' phi'^2 + F' phi''."""
+    f0, f1, f2 = (fit.derivative(ph.phi, k) for k in (0, 1, 2))
+    d1, d2 = ph.d1[:, None], ph.d2[:, None]
+    return f0, f1 * d1, f2 * d1 ** 2 + f1 * d2

@@ -10,8 +10,8 @@ there too, so this holds with the *link-side* mass matrix M(q) (rotors excluded)
 
 Protocol (the report's): from rest at ``q0`` every joint follows ``q_ref = q0 + a_k t^2/2``
 for one slope combination ``a`` (all six at once); the estimate of joint k is
-``M_kk_est = T_k / ddq_k`` with torque and acceleration averaged over the window ending at
-``measure_time``. Averaging the exact relation gives::
+``M_kk_est = |T_k / ddq_k|`` with torque and acceleration averaged over the window ending at
+``measure_time`` (a magnitude, as the report's Table 3 records it). Averaging the exact relation gives::
 
     M_kk_est = M_kk + sum_{j != k} M_kj ddq_j / ddq_k  (+ Coriolis / ddq_k)
 
@@ -41,12 +41,13 @@ from ur5_hd.io import atomic_savez, atomic_write_text
 from ur5_hd.progress import Progress
 
 #: Version of the experiment's algorithm in the cache key.
-ALGORITHM = "inertia-2"
+ALGORITHM = "inertia-3"
 #: identification fields the inertia result provably does not depend on (the choice of J_i
 #: among the results, and the gravity experiment's settings; tests/test_identification.py
 #: checks the result is unchanged when they change); every other field is in the key
 KEY_EXCLUDES = ("inertia_source", "hold_samples", "hold_time", "hold_read_window",
-                "hold_integral_bandwidth", "hold_start")
+                "hold_integral_bandwidth", "hold_start",
+                "gravity_source")
 
 
 class InertiaResult(NamedTuple):
@@ -55,7 +56,8 @@ class InertiaResult(NamedTuple):
     Attributes:
         q0: Pose [rad] (6,).
         slopes: Slope combinations a [rad/s^2] (E, 6), one per experiment.
-        M_kk_protocol: The protocol's per-joint estimates T_k / ddq_k [kg m^2] (E, 6).
+        M_kk_protocol: The protocol's per-joint estimates |T_k / ddq_k| [kg m^2] (E, 6),
+            magnitudes as in the report's Table 3 (:func:`protocol_estimate`).
         M_fit: Least-squares fit of the whole M(q0) [kg m^2] (6, 6).
         M_model: Exact link-side mass matrix of MuJoCo at q0 [kg m^2] (6, 6).
         report_average: Table 3's printed averages [kg m^2] (6,).
@@ -122,12 +124,16 @@ def ramp_experiment(arm: Arm, config: ScenarioConfig, q0: np.ndarray, slopes: np
 
 
 def protocol_estimate(rec: RampRecord, t_measure: float, window: float) -> np.ndarray:
-    """The report's per-joint ratio T_k / ddq_k [kg m^2] (6,), both averaged over the
-    readings in the window ending at ``t_measure`` [s]."""
+    """The report's per-joint estimate |T_k / ddq_k| [kg m^2] (6,), torque and acceleration
+    averaged over the readings in the window ending at ``t_measure`` [s].
+
+    A magnitude, as the report's Table 3 records it: the ratio carries the coupling terms
+    (module docstring) and comes out negative for a joint whose couplings outweigh M_kk
+    (joint 5 at the DH zero pose, in every row), while Table 3's M55 column is positive."""
     sel = rec.window(t_measure, window)
     if not sel.any():
         raise ValueError(f"no reading in the window ({t_measure - window}, {t_measure}] s")
-    return rec.torque[sel].mean(axis=0) / rec.acceleration[sel].mean(axis=0)
+    return np.abs(rec.torque[sel].mean(axis=0) / rec.acceleration[sel].mean(axis=0))
 
 
 def fit_mass_matrix(torque: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
@@ -244,42 +250,3 @@ def write_inertia(directory: str | Path, result: InertiaResult) -> tuple[Path, P
     csv = atomic_write_text(directory / "inertia.csv", "\n".join(lines) + "\n")
     npz = atomic_savez(directory / "inertia.npz", **result._asdict())
     return csv, npz
-
-
-def summary(result: InertiaResult) -> str:
-    """Human-readable comparison of the estimates with the model (printed by the CLI)."""
-    diag = np.diag(result.M_model)
-    fmt = lambda v: " ".join(f"{x:10.4g}" for x in v)  # noqa: E731
-    rel = lambda v: " ".join(f"{100 * x:+9.1f}%" for x in (v / diag - 1))  # noqa: E731
-    out = [f"inertia at q0 = {np.round(np.rad2deg(result.q0), 3).tolist()} deg "
-           f"[kg m^2], joints 1..6",
-           f"{'model M_kk':>22} {fmt(diag)}",
-           f"{'least squares':>22} {fmt(np.diag(result.M_fit))}",
-           f"{'  vs model':>22} {rel(np.diag(result.M_fit))}",
-           f"{'protocol average':>22} {fmt(result.protocol_average)}",
-           f"{'  vs model':>22} {rel(result.protocol_average)}",
-           f"{'report (Table 3)':>22} {fmt(result.report_average)}",
-           f"{'  vs model':>22} {rel(result.report_average)}"]
-    big = np.abs(result.M_model) > 1e-3 * np.abs(result.M_model).max()
-    err = np.abs(result.M_fit - result.M_model)[big] / np.abs(result.M_model)[big]
-    out.append(f"least-squares M(q0): largest error {100 * err.max():.2g} % over the "
-               f"{big.sum()} entries above 1e-3 of the largest")
-    # Coupling bias predicted from the exact M and the commanded slopes.
-    a = result.slopes
-    M = result.M_model
-    pred = np.array([[M[k] @ row / row[k] if row[k] else np.nan for k in range(N_JOINTS)]
-                     for row in a]).mean(axis=0)
-    out += ["why the protocol is biased: T_k / ddq_k = M_kk + sum_{j!=k} M_kj ddq_j / ddq_k;",
-            "the other joints accelerate at the same time, so each ratio carries the coupling",
-            "terms of its slope combination. With ddq = slopes and the exact M this predicts",
-            f"{'predicted average':>22} {fmt(pred)}",
-            "(compare with the report's row; the measured average differs from the prediction",
-            "where the tracking is not ideal and, for the light wrists, by Coriolis terms).",
-            "The least-squares fit uses the same experiments while the velocity is negligible",
-            "and recovers the whole M(q0), couplings included."]
-    neg = [k + 1 for k in range(N_JOINTS) if result.protocol_average[k] <= 0]
-    if neg:
-        out.append(f"joint(s) {neg}: the coupling terms are negative and larger than M_kk, so "
-                   "the ratio is negative (the report's M55 column is positive, with magnitudes "
-                   "like these in most rows)")
-    return "\n".join(out)

@@ -1,4 +1,4 @@
-"""The ``plot``, ``render`` and ``view`` commands (wired in :mod:`ur5_hd.cli`)."""
+"""``ur5-hd plot``, ``render`` and ``view``: the outputs of an existing run folder."""
 
 from __future__ import annotations
 

@@ -1,0 +1,283 @@
+"""Controller design for a reference and its stability gate (seed sections 5-6).
+
+From the reference trajectory (:mod:`ur5_hd.ik`), the link inertias J_i and the gravity
+torques tau_g along the path (:mod:`ur5_hd.identification`, chosen here by
+``identification.inertia_source`` and ``identification.gravity_source``), :func:`design`
+computes the offline feedforward (:mod:`ur5_hd.control.feedforward`), the per-joint dlqr
+gains (:mod:`ur5_hd.control.lqr`, cached) and checks them on the coupled sampled plant: the
+full flexible arm linearised at ``control.check_points`` poses along the path. A loop the
+gate rejects (``control.stability_check``) stops before any simulating, with the reason and
+the keys to change.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ur5_hd.arm import Arm
+from ur5_hd.config import ScenarioConfig
+from ur5_hd.control import feedforward as ffm
+from ur5_hd.control import lqr
+from ur5_hd.control.linear_model import joint_models
+from ur5_hd.errors import ConfigError, SimulationError
+from ur5_hd.identification.rig import steps_per_period  # one definition for rig and loop
+from ur5_hd.model import build_model
+from ur5_hd.progress import say
+
+
+class Design(NamedTuple):
+    """Everything the loop needs, computed before it runs.
+
+    Attributes:
+        trajectory: The reference (:class:`ur5_hd.ik.JointTrajectory`).
+        J: (6,) link inertias used by the controller [kg m^2].
+        tau_g: (n, 6) gravity torques on the links the controller compensates [Nm] (seed
+            sign; per ``identification.gravity_source``, :func:`controller_gravity`).
+        feedforward: The offline :class:`~ur5_hd.control.feedforward.Feedforward`.
+        gains: Per-joint :class:`~ur5_hd.control.lqr.JointGain` designs.
+        coupled: :class:`~ur5_hd.control.lqr.CoupledCheck` of the full plant.
+        nsub: Physics steps per control period.
+        inertia, gravity: The identification results (for the run folder).
+    """
+
+    trajectory: object
+    J: np.ndarray
+    tau_g: np.ndarray
+    feedforward: ffm.Feedforward
+    gains: tuple
+    coupled: lqr.CoupledCheck
+    nsub: int
+    inertia: object
+    gravity: object
+
+    @property
+    def K(self) -> np.ndarray:
+        """(6, 4) gains for u_fb = -K (x - x_des)."""
+        return lqr.gain_matrix(self.gains)
+
+
+def controller_inertias(J_identified, source: str) -> tuple[np.ndarray, str | None]:
+    """The link inertias [kg m^2] the controller uses, from the identified ``J_identified``
+    (6,) of ``identification.inertia_source`` = ``source``, and a warning or None.
+
+    The protocol's estimates are magnitudes already (as the report's Table 3 records them,
+    :func:`~ur5_hd.identification.inertia.protocol_estimate`). A source that still gives a
+    negative J_i (a least-squares fit of a badly excited experiment) is replaced by its
+    magnitude |J_i|, with a warning naming the key to change. A zero or non-finite J_i is a
+    ConfigError."""
+    J = np.asarray(J_identified, dtype=float)
+    bad = np.flatnonzero(~(J > 0))
+    if not bad.size:
+        return J, None
+    used = np.abs(J)
+    if not (used > 0).all() or not np.isfinite(used).all():
+        raise ConfigError("identification.inertia_source", source,
+                          "a source giving finite non-zero inertias (least_squares, model); "
+                          f"got J = {J.tolist()} kg m^2")
+    listed = ", ".join(f"J_{i + 1} = {J[i]:.4g}" for i in bad)
+    note = (f"identified inertia{'s' if bad.size > 1 else ''} {listed} kg m^2 "
+            f"(identification.inertia_source = {source}) not positive: the controller uses "
+            f"the magnitude{'s' if bad.size > 1 else ''} |J_i| (fallback; inertia_source "
+            "least_squares or model gives positive inertias)")
+    return used, note
+
+
+class Gravity(NamedTuple):
+    """The gravity torques on the links the controller uses along the reference.
+
+    Attributes:
+        tau_g: (n, 6) gravity torque acting on each link [Nm] (seed sign, tau_g = -tau_hold).
+        rates: None (the feedforward differentiates the samples) or the (n, 6) first and
+            second time derivatives of ``tau_g`` [Nm/s, Nm/s^2] of the fit.
+        summary: metrics.json ``gravity``: the source, and the fit through the measured
+            poses with its residual against the model along the path [Nm].
+    """
+
+    tau_g: np.ndarray
+    rates: tuple | None
+    summary: dict
+
+
+def controller_gravity(config: ScenarioConfig, gravity) -> Gravity:
+    """tau_g along the reference per ``identification.gravity_source``.
+
+    ``measured`` (the report's choice, section 6.2): the hold torques of the experiment's
+    ``hold_samples`` poses, fitted over the path phase phi (the reference is q = Q(phi(t)),
+    start ramp included, so the gravity torque is a periodic function of phi alone;
+    :func:`~ur5_hd.identification.gravity.fit_phase`), with the fit's exact time derivatives
+    for the feedforward. ``model``: MuJoCo's exact G(q) at every sample, differentiated by the
+    feedforward's stencils. Either way the fit's residual against the model is reported."""
+    from ur5_hd.identification import gravity as gm
+    from ur5_hd.trajectory import phase
+
+    source = config.identification.gravity_source
+    exact = gm.gravity_torque(gravity)
+    fit = gm.fit_phase(phase(config.trajectory, gravity.t_measured).phi,
+                       -np.asarray(gravity.tau_hold_measured, float))
+    ph = phase(config.trajectory, gravity.t)
+    fitted = gm.along_path(fit, ph)
+    res = fitted[0] - exact
+    summary = {"source": source,
+               "held_poses": int(len(gravity.t_measured)),
+               "fit": {"what": "tau_g(phi) = a_0 + sum_k (a_k cos k phi + b_k sin k phi) "
+                               "through the measured poses, per joint",
+                       "harmonics": fit.harmonics.tolist(),
+                       "leave_one_out_rms_Nm": fit.loo_rms.tolist(),
+                       "residual_vs_model_Nm": {"max": np.abs(res).max(axis=0).tolist(),
+                                                "rms": np.sqrt((res ** 2).mean(axis=0)).tolist()},
+                       "used_by_controller": source == "measured"}}
+    if source == "model":
+        return Gravity(exact, None, summary)
+    return Gravity(fitted[0], (fitted[1], fitted[2]), summary)
+
+
+def check_length(config: ScenarioConfig) -> None:
+    """Raise :class:`ConfigError` (``trajectory.laps``) when the reference is too short for
+    the feedforward's derivative stencils (``STENCIL_POINTS`` samples)."""
+    from ur5_hd.trajectory import ramp_time, sample_times
+
+    tc = config.trajectory
+    need = ffm.STENCIL_POINTS
+    if len(sample_times(tc)) >= need:
+        return
+    lap = 2 * np.pi / tc.angular_velocity
+    least = max((need - 1) * tc.sample_period - ramp_time(tc), 0.0) / lap
+    raise ConfigError("trajectory.laps.value", tc.laps,
+                      f"at least {least:.3g} laps with start: {tc.start} (the feedforward's "
+                      f"derivative stencils need {need} samples of trajectory.sample_period = "
+                      f"{tc.sample_period:g} s)")
+
+
+def design_gains(config: ScenarioConfig, J, *, use_cache: bool = True) -> tuple:
+    """Per-joint dlqr designs for inertias ``J`` (6,) [kg m^2]; the gains are cached by the
+    model matrices, weights and period (python-control is only imported on a miss)."""
+    from ur5_hd.cache import cached
+    from ur5_hd.config import digest
+    from ur5_hd.harmonic_drive import drives
+
+    cc = config.control
+    models = joint_models(drives(config.robot), J)
+    key = digest(np.array([m.A for m in models]), np.array([m.B for m in models]),
+                 np.array(cc.lqr_q), np.array(cc.lqr_r), np.array(cc.link_feedback, float),
+                 np.array([config.control_period]))
+
+    def compute():
+        g = lqr.design(models, cc.lqr_q, cc.lqr_r, config.control_period, cc.link_feedback)
+        return {"K": lqr.gain_matrix(g)}
+
+    arrays, _ = cached("lqr", key, compute, enabled=use_cache)
+    return tuple(lqr.analyse(m, k, config.control_period) for m, k in zip(models, arrays["K"]))
+
+
+def coupled_problems(c: lqr.CoupledCheck) -> list[str]:
+    """What fails the stability gate in the coupled check ``c`` of a loop with feedback:
+    a mode the controller acts on (either friction state) with |z| >= 1, or the wrist-3
+    spring mode (above the Nyquist frequency: it cannot be damped) made worse than with
+    the controller off. The spring mode of a link on a stuck rotor is reported by
+    :func:`coupled_notes` instead (the controller reaches it only through the arm's coupling;
+    its frozen |z| exceeds 1 at some poses even with the controller off)."""
+    out = []
+    if c.largest_controlled >= 1.0:
+        k = int(np.argmax(c.max_controlled))
+        out.append(f"the coupled sampled closed loop is unstable: largest pole of the modes the "
+                   f"controller acts on |z| = {c.largest_controlled:.6f} at t = {c.times[k]:.3f} s"
+                   "; lower control.lqr_q / raise control.lqr_r")
+    if c.wrist3_excess > 0.0:
+        k = int(np.argmax(c.wrist3 - c.wrist3_open))
+        out.append(f"the controller excites the wrist-3 spring mode: |z| = {c.wrist3[k]:.7f} "
+                   f"against {c.wrist3_open[k]:.7f} open loop at t = {c.times[k]:.3f} s; keep "
+                   "control.link_feedback false for joint 6 / lower its weights")
+    return out
+
+
+def coupled_notes(c: lqr.CoupledCheck, feedback: bool) -> list[str]:
+    """Warnings about the coupled check for the printout and metrics.json: feedback off
+    (the check then shows the open-loop plant and is not gated), and a link spring mode on
+    a stuck rotor that grows on average along the path."""
+    if not feedback:
+        return [f"control.feedback is false: the coupled check shows the open-loop plant "
+                f"(largest |z| = {c.largest:.6f}) and is not gated"]
+    if not c.any_locked or not c.locked_growth > 0:
+        return []
+    k = int(np.nanargmax(c.locked_mode))
+    joints = ", ".join(str(j) for j in c.locked_joints)
+    return [f"joint(s) {joints} run with the rotor stuck on its Coulomb friction (reference at "
+            f"standstill, torque below breakaway): the link's spring mode "
+            f"({c.locked_frequency[k]:.0f} Hz) has no drive damping and the other joints' "
+            f"feedback, through the arm's coupling, moves its pole to |z| <= "
+            f"{np.nanmax(c.locked_mode):.6f} (controller off: {np.nanmax(c.locked_mode_open):.6f})"
+            f"; mean growth {c.locked_growth:.3g} 1/s (e-folding {1 / c.locked_growth:.3g} s; "
+            f"controller off {c.locked_growth_open:.3g} 1/s). Tiny in a short run, but it grows "
+            "(README 'Feedback gains')"]
+
+
+def design(config: ScenarioConfig, trajectory, J, tau_g, *, tau_g_rates=None, inertia=None,
+           gravity=None, use_cache: bool = True) -> Design:
+    """Controller design for a reference, link inertias ``J`` (6,) [kg m^2] and gravity
+    torques ``tau_g`` (n, 6) [Nm] (with their time derivatives ``tau_g_rates`` [Nm/s,
+    Nm/s^2] when known exactly, else the feedforward differentiates the samples):
+    feedforward, per-joint dlqr, coupled-plant check."""
+    robot, cc = config.robot, config.control
+    nsub = steps_per_period(config)
+    arm = Arm(build_model(robot), robot)
+    rigid = build_model(robot, flexible=False) if cc.feedforward == "inverse_dynamics" else None
+    ff = ffm.compute(trajectory, arm.drives, mode=cc.feedforward, torsion=cc.torsion_mode,
+                     J=J, tau_g=tau_g, tau_g_rates=tau_g_rates, rigid_model=rigid,
+                     friction=cc.compensate_friction,
+                     smoothing_speed=cc.friction_smoothing_speed, hold=cc.hold)
+    gains = design_gains(config, J, use_cache=use_cache)
+    K = lqr.gain_matrix(gains) * (1.0 if cc.feedback else 0.0)
+    n = len(trajectory.t)
+    idx = np.unique(np.linspace(0, n - 1, cc.check_points).round().astype(int))
+    states = [(ff.q_des[k], ff.s_des[k], ff.dq_des[k], ff.dq_w_des[k], ff.u_ff[k]) for k in idx]
+    stuck = [lqr.standstill(arm, ff.dq_w_des[k], ff.u_ff[k], ff.tau_link[k],
+                            cc.friction_smoothing_speed) for k in idx]
+    coupled = lqr.coupled_check(arm, K, nsub, config.control_period, states, ff.t[idx],
+                                locked=stuck)
+    problems = coupled_problems(coupled) if cc.feedback else []
+    if cc.stability_check != "ignore" and problems:
+        msg = ("; ".join(problems) + " (see README 'Feedback gains'), or set "
+               "control.stability_check=warn to run anyway")
+        if cc.stability_check == "error":
+            raise SimulationError(msg)
+        say("warning: " + msg)
+    return Design(trajectory, np.asarray(J, float), np.asarray(tau_g, float), ff, gains,
+                  coupled, nsub, inertia, gravity)
+
+
+def design_summary(des: Design, J_identified=None) -> dict:
+    """K, per-joint poles/damping and the coupled check, JSON-ready (with the identified
+    inertias ``J_identified`` [kg m^2] when given, and which joints use the fallback)."""
+    out = {"sign_convention": "u_fb = -K (x - x_des), x = [q_w, dq_w, q, dq]; the report's "
+                              "u_fb = K e has K_report = -K",
+           "K": des.K.tolist(), "J_design_kg_m2": des.J.tolist(), "joints": []}
+    if J_identified is not None:
+        out["J_identified_kg_m2"] = np.asarray(J_identified, float).tolist()
+        out["J_magnitude_fallback_joints"] = [int(i) + 1 for i in
+                                              np.flatnonzero(~(np.asarray(J_identified) > 0))]
+    for i, g in enumerate(des.gains):
+        out["joints"].append({
+            "joint": i + 1,
+            "poles_z": [[float(p.real), float(p.imag)] for p in g.poles],
+            "pole_magnitude": np.abs(g.poles).tolist(),
+            "damping": g.damping.tolist(), "frequency_Hz": g.frequency.tolist()})
+    c = des.coupled
+    out["coupled_check"] = {
+        "largest_pole_magnitude": c.largest,
+        "largest_pole_magnitude_without_wrist3_spring_mode": c.largest_controlled,
+        "times_s": c.times.tolist(),
+        "max_magnitude": c.max_magnitude.tolist(), "worst_frequency_Hz": c.worst_frequency.tolist(),
+        "max_magnitude_controlled": c.max_controlled.tolist(),
+        "wrist3_spring_mode": {"closed_loop": c.wrist3.tolist(), "open_loop": c.wrist3_open.tolist()},
+        "stuck_rotor_joints": c.locked_joints,
+        "stuck_rotor_poses": c.locked.sum(axis=0).tolist()}
+    if c.any_locked:
+        nan = lambda x: [None if not np.isfinite(v) else float(v) for v in x]  # noqa: E731
+        out["coupled_check"]["stuck_rotor_spring_mode"] = {
+            "closed_loop": nan(c.locked_mode), "open_loop": nan(c.locked_mode_open),
+            "frequency_Hz": nan(c.locked_frequency),
+            "mean_growth_rate_per_s": c.locked_growth,
+            "mean_growth_rate_open_loop_per_s": c.locked_growth_open}
+    return out

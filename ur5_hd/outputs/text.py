@@ -1,0 +1,198 @@
+"""Text the commands print: the IK check, the controller design and the run's metrics.
+
+* :func:`summarize_trajectory` / :func:`format_trajectory` -- ``ur5-hd ik``: forward
+  kinematics of the solved joint path against the desired pose, joint ranges, peak speeds
+  and accelerations against the UR5 limits;
+* :func:`format_inertia`, :func:`format_gravity` -- ``ur5-hd identify``: the experiments
+  against the model;
+* :func:`format_design` -- K, poles and damping per joint and the coupled-plant check
+  (printed by ``simulate`` before the loop runs);
+* :func:`format_metrics` -- the summary lines of metrics.json.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ur5_hd.config import N_JOINTS, RobotConfig
+from ur5_hd.rotations import rotation_angle
+from ur5_hd.trajectory import JointTrajectory
+
+
+class TrajectorySummary(NamedTuple):
+    """Checks of a joint trajectory against the desired pose and the UR5 limits."""
+
+    position_residual: float     #: max |p(q) - p_des| [m]
+    orientation_residual: float  #: max rotation angle of R_des^T R(q) [rad]
+    q_min: np.ndarray            #: (6,) [rad]
+    q_max: np.ndarray            #: (6,) [rad]
+    dq_peak: np.ndarray          #: (6,) max |dq| [rad/s]
+    ddq_peak: np.ndarray         #: (6,) max |ddq| [rad/s^2]
+    sigma_min: float             #: smallest singular value of J along the path [m]
+    sigma_min_time: float        #: where [s]
+
+
+def summarize_trajectory(robot: RobotConfig, traj: JointTrajectory) -> TrajectorySummary:
+    """Forward kinematics of the rigid model at every sample, and the joint ranges."""
+    from ur5_hd.model import build_model
+
+    import mujoco
+
+    m = build_model(robot, flexible=False)
+    d = mujoco.MjData(m)
+    site = m.site("flange").id
+    jp, jr = np.zeros((3, 6)), np.zeros((3, 6))
+    ep = er = 0.0
+    sig = np.empty(len(traj.t))
+    for k in range(len(traj.t)):
+        d.qpos[:] = traj.q[k]
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        ep = max(ep, float(np.linalg.norm(d.site_xpos[site] - traj.pos_des[k])))
+        er = max(er, rotation_angle(traj.rot_des[k].T @ d.site_xmat[site].reshape(3, 3)))
+        mujoco.mj_jacSite(m, d, jp, jr, site)
+        sig[k] = np.linalg.svd(np.vstack([jp, jr]), compute_uv=False)[-1]
+    k = int(np.argmin(sig))
+    return TrajectorySummary(ep, er, traj.q.min(0), traj.q.max(0), np.abs(traj.dq).max(0),
+                             np.abs(traj.ddq).max(0), float(sig[k]), float(traj.t[k]))
+
+
+def format_trajectory(robot: RobotConfig, traj: JointTrajectory, s: TrajectorySummary) -> str:
+    """Human-readable summary printed by ``ur5-hd ik``."""
+    lim = robot.limits
+    lines = [
+        f"trajectory: {len(traj.t)} samples, t = 0 .. {traj.t[-1]:.3f} s",
+        f"pose residual: max {s.position_residual:.2e} m, {s.orientation_residual:.2e} rad",
+        f"smallest singular value of the flange Jacobian: {s.sigma_min:.4f} m at t = "
+        f"{s.sigma_min_time:.3f} s",
+        "joint   min [deg]   max [deg]   limit [deg]   peak speed [deg/s] (limit)   "
+        "peak accel [deg/s^2] (no UR5 limit)",
+    ]
+    for j in range(N_JOINTS):
+        lines.append(
+            f"  {j + 1}   {np.rad2deg(s.q_min[j]):9.2f}   {np.rad2deg(s.q_max[j]):9.2f}   "
+            f"{'+-%g' % lim.position_deg[j]:>11}   {np.rad2deg(s.dq_peak[j]):9.2f} ({lim.speed_deg_s[j]:g}, "
+            f"{100 * s.dq_peak[j] / lim.speed[j]:4.1f} %)      {np.rad2deg(s.ddq_peak[j]):10.2f}")
+    return "\n".join(lines)
+
+
+def format_inertia(result) -> str:
+    """``ur5-hd identify inertia``: the estimates of an
+    :class:`~ur5_hd.identification.inertia.InertiaResult` [kg m^2] against the model, and why
+    the protocol is biased."""
+    diag = np.diag(result.M_model)
+    fmt = lambda v: " ".join(f"{x:10.4g}" for x in v)  # noqa: E731
+    rel = lambda v: " ".join(f"{100 * x:+9.1f}%" for x in (v / diag - 1))  # noqa: E731
+    out = [f"inertia at q0 = {np.round(np.rad2deg(result.q0), 3).tolist()} deg "
+           f"[kg m^2], joints 1..6",
+           f"{'model M_kk':>22} {fmt(diag)}",
+           f"{'least squares':>22} {fmt(np.diag(result.M_fit))}",
+           f"{'  vs model':>22} {rel(np.diag(result.M_fit))}",
+           f"{'protocol average':>22} {fmt(result.protocol_average)}",
+           f"{'  vs model':>22} {rel(result.protocol_average)}",
+           f"{'report (Table 3)':>22} {fmt(result.report_average)}",
+           f"{'  vs model':>22} {rel(result.report_average)}"]
+    big = np.abs(result.M_model) > 1e-3 * np.abs(result.M_model).max()
+    err = np.abs(result.M_fit - result.M_model)[big] / np.abs(result.M_model)[big]
+    out.append(f"least-squares M(q0): largest error {100 * err.max():.2g} % over the "
+               f"{big.sum()} entries above 1e-3 of the largest")
+    # Coupling bias predicted from the exact M and the commanded slopes.
+    a = result.slopes
+    M = result.M_model
+    pred = np.array([[M[k] @ row / row[k] if row[k] else np.nan for k in range(N_JOINTS)]
+                     for row in a]).mean(axis=0)
+    out += ["why the protocol is biased: T_k / ddq_k = M_kk + sum_{j!=k} M_kj ddq_j / ddq_k;",
+            "the other joints accelerate at the same time, so each ratio carries the coupling",
+            "terms of its slope combination. With ddq = slopes and the exact M this predicts",
+            f"{'predicted average':>22} {fmt(pred)}",
+            "(compare with the report's row; the measured average differs from the prediction",
+            "where the tracking is not ideal and, for the light wrists, by Coriolis terms).",
+            "The least-squares fit uses the same experiments while the velocity is negligible",
+            "and recovers the whole M(q0), couplings included."]
+    neg = [k + 1 for k in range(N_JOINTS) if pred[k] < 0]
+    out.append("The protocol rows and their average are magnitudes |T_k / ddq_k|, as the "
+               "report's Table 3 records them")
+    if neg:
+        out.append(f"(joint(s) {neg}: the predicted ratio is negative, the coupling terms "
+                   "outweigh M_kk; the sign is dropped).")
+    return "\n".join(out)
+
+
+def format_gravity(result, hold_start: str = "model") -> str:
+    """``ur5-hd identify gravity``: the measured hold torques of a
+    :class:`~ur5_hd.identification.gravity.GravityResult` [Nm] against the model's."""
+    from ur5_hd.identification.gravity import agreement
+
+    diff, peak = agreement(result)
+    start = ("each hold started with the springs carrying the model's torque (the arm stays "
+             "at rest: the flexible model's equilibrium is the rigid model's G)"
+             if hold_start == "model" else
+             "each hold started with unloaded springs (the arm released; the controller "
+             "found the torques)")
+    tau = result.tau_hold_model
+    lines = [f"gravity: model hold torques for {len(result.t)} samples, experiment for "
+             f"{len(result.t_measured)}",
+             "peak |tau_hold| per joint [Nm]: "
+             + " ".join(f"{x:.4g}" for x in np.abs(tau).max(axis=0)),
+             f"experiment vs model: largest difference {diff:.3g} Nm = "
+             f"{100 * diff / peak:.3g} % of the largest joint torque ({peak:.4g} Nm);",
+             f"  {start}",
+             "sign: tau_hold is the torque the joint applies to hold its link; the report's "
+             "tau_g = -tau_hold"]
+    return "\n".join(lines)
+
+
+def format_design(des, J_identified=None) -> str:
+    """Human-readable K, poles and damping of a :class:`~ur5_hd.control.design.Design`, and
+    the coupled-plant check; a joint whose
+    identified inertia ``J_identified[i]`` [kg m^2] is not positive is marked (fallback
+    |J_i|, see :func:`ur5_hd.control.design.controller_inertias`)."""
+    lines = ["controller (u_fb = -K (x - x_des), x = [q_w, dq_w, q, dq]; report's K = -K):"]
+    for i, g in enumerate(des.gains):
+        K = " ".join(f"{x:10.4g}" for x in g.K)
+        keep = g.poles.imag >= 0                                  # one of each conjugate pair
+        poles = ", ".join(f"{p.real:+.5f}{p.imag:+.5f}j (|z|={abs(p):.5f}, zeta={z:.3f}, "
+                          f"{f:.1f} Hz)" for p, z, f in zip(g.poles[keep], g.damping[keep],
+                                                             g.frequency[keep]))
+        fb = ("" if J_identified is None or J_identified[i] > 0 else
+              f" (= |identified {J_identified[i]:.4g}|: fallback, see warnings)")
+        lines.append(f"  joint {i + 1}: J={des.J[i]:.4g} kg m^2{fb}  K=[{K}]")
+        lines.append(f"           poles: {poles}")
+    c = des.coupled
+    k = int(np.argmax(c.max_magnitude))
+    lines.append(f"coupled sampled closed loop (full flexible plant, {len(c.times)} poses): largest "
+                 f"|z| = {c.largest:.6f} ({c.worst_frequency[k]:.1f} Hz at t = {c.times[k]:.2f} s"
+                 + ("" if c.max_controlled[k] >= c.max_magnitude[k] else
+                    ": the wrist-3 spring mode, aliased from above the Nyquist frequency")
+                 + f"); largest of the modes the controller acts on |z| = "
+                 f"{c.largest_controlled:.6f} (free and stuck rotors); wrist-3 spring mode "
+                 f"{c.wrist3.max():.7f} (controller off {c.wrist3_open.max():.7f})")
+    for j in c.locked_joints:
+        n = int(c.locked[:, j - 1].sum())
+        lines.append(f"  joint {j}: rotor stuck on its Coulomb friction at {n}/{len(c.times)} poses "
+                     "(reference at standstill, torque below breakaway): checked locked; its "
+                     f"link's spring mode |z| <= {np.nanmax(c.locked_mode):.6f} (controller off "
+                     f"{np.nanmax(c.locked_mode_open):.6f}), mean growth {c.locked_growth:.3g} 1/s")
+    return "\n".join(lines)
+
+
+def format_metrics(m: dict) -> str:
+    """Summary lines of metrics.json."""
+    lines = []
+    for part in ("whole_run", "steady_state"):
+        if m.get(part) is None:                 # steady_state null: see the warning
+            continue
+        x = m[part]
+        e = np.array(x["joint_error_rad"]["rms"])
+        lines.append(f"{part.replace('_', ' ')}: position error max {x['position_error_mm']['max']:.4f} mm, "
+                     f"RMS {x['position_error_mm']['rms']:.4f} mm; orientation max "
+                     f"{x['orientation_error_mrad']['max']:.4f} mrad; joint RMS [mrad] "
+                     + " ".join(f"{1e3 * v:.4f}" for v in e))
+    tm = m["timing"]
+    lines.append(f"loop: {tm['loop_wall_s']:.2f} s wall for {tm['simulated_s']:.2f} s simulated "
+                 f"(real-time factor {tm['real_time_factor']:.2f})")
+    for w in m.get("warnings", []):
+        lines.append("warning: " + w)
+    return "\n".join(lines)

@@ -1,0 +1,180 @@
+"""The ``simulate`` pipeline, from the scenario to the run folder.
+
+Stages: the reference trajectory (:mod:`ur5_hd.ik`, cached) and the identification
+(:mod:`ur5_hd.identification`, cached) give q_des, J_i and tau_g (:func:`inputs`); the
+controller design (:mod:`ur5_hd.control.design`) gives the offline feedforward and the
+per-joint LQR gains, checked on the coupled sampled plant; the closed loop
+(:mod:`ur5_hd.simulation`) runs the full nonlinear flexible model; the metrics
+(:mod:`ur5_hd.metrics`) and the outputs (:mod:`ur5_hd.outputs`) follow.
+
+Run folder DIR: ``results.npz`` (control-rate time series), ``metrics.json``,
+``config.yaml`` (the fully resolved scenario: rerunning it reproduces the run bit for bit),
+copies of ``trajectory.npz``, ``inertia.npz``, ``inertia.csv``, ``gravity.npz``, and unless
+``--no-plots`` or ``output.figures: false`` the ``figures/`` and ``report.md`` (plus
+``video.mp4`` with ``--video``, sized by ``output.video_*``). Everything, figures and video
+included, is written inside :func:`ur5_hd.io.staged_output_dir` and renamed into place at the
+end: an interrupted run leaves no DIR (or the old one), never one that looks complete. A
+diverged run leaves DIR with ``metrics.json`` status ``diverged``, the finite samples before
+the divergence and a ``PARTIAL`` marker (no figures), and raises
+:class:`~ur5_hd.errors.SimulationError`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import yaml
+
+from ur5_hd import metrics as metrics_mod
+from ur5_hd.config import Scenario, ScenarioConfig
+from ur5_hd.control.design import (Gravity, check_length, controller_gravity,
+                                   controller_inertias, coupled_notes, design, design_summary)
+from ur5_hd.errors import SimulationError
+from ur5_hd.io import (atomic_savez, atomic_write_json, atomic_write_text, check_output_dir,
+                       staged_output_dir, timestamped)
+from ur5_hd.outputs.text import format_design, format_metrics
+from ur5_hd.progress import say
+from ur5_hd.simulation import simulate
+
+
+class Inputs(NamedTuple):
+    """What the controller design takes from the earlier stages.
+
+    Attributes:
+        trajectory: The reference (:class:`~ur5_hd.trajectory.JointTrajectory`).
+        inertia, gravity: The identification results.
+        J: (6,) link inertias the controller uses [kg m^2].
+        J_identified: (6,) the identified ones, per ``identification.inertia_source``.
+        gravity_used: :class:`~ur5_hd.control.design.Gravity`, tau_g along the path [Nm].
+        notes: Warnings for metrics.json.
+    """
+
+    trajectory: object
+    inertia: object
+    gravity: object
+    J: np.ndarray
+    J_identified: np.ndarray
+    gravity_used: Gravity
+    notes: list
+
+
+def default_out(config: ScenarioConfig) -> Path:
+    """Default run folder ``runs/<scenario name>-<UTC time stamp>``."""
+    return timestamped(config.name)
+
+
+def inputs(config: ScenarioConfig, use_cache: bool = True, quiet: bool = True) -> Inputs:
+    """Trajectory, identification, and the J_i and tau_g the controller uses."""
+    from ur5_hd import identification as ident
+    from ur5_hd import ik
+
+    traj = ik.solve_trajectory(config, use_cache=use_cache, quiet=quiet)
+    inertia = ident.identify_inertia(config, use_cache=use_cache, quiet=quiet)
+    gravity = ident.identify_gravity(config, traj, use_cache=use_cache, quiet=quiet)
+    J_identified = np.asarray(ident.joint_inertias(config, inertia), dtype=float)
+    J, note = controller_inertias(J_identified, config.identification.inertia_source)
+    notes = [] if note is None else [note]
+    if np.shape(gravity.tau_hold_model) != traj.q.shape:
+        raise SimulationError(f"gravity identification has shape "
+                              f"{np.shape(gravity.tau_hold_model)}, the trajectory "
+                              f"{traj.q.shape}: the cached identification is stale")
+    return Inputs(traj, inertia, gravity, J, J_identified, controller_gravity(config, gravity),
+                  notes)
+
+
+def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False,
+               use_cache: bool = True, quiet: bool = False, plots: bool = True,
+               video: bool = False) -> Path:
+    """The whole pipeline into the run folder ``out``; returns its path."""
+    config = sc.config
+    out = Path(out) if out is not None else default_out(config)
+    check_output_dir(out, overwrite)  # before computing (parent, --overwrite, ur5-hd marker)
+    check_length(config)
+    inp = inputs(config, use_cache, quiet)
+    g = inp.gravity_used
+    des = design(config, inp.trajectory, inp.J, g.tau_g, tau_g_rates=g.rates,
+                 inertia=inp.inertia, gravity=inp.gravity, use_cache=use_cache)
+    if not quiet:
+        print(format_design(des, inp.J_identified))
+    results, loop = simulate(config, des, quiet=quiet)
+    sim_time = loop.n * config.control_period
+    t_end = float(results["t"][-1]) if loop.n else 0.0
+    window, why = metrics_mod.steady_state_window(config, t_end)
+    m = (metrics_mod.compute(results, config.robot,
+                             None if why else (window["start"], window["end"]))
+         if loop.n >= 2 else {})
+    m = {"status": "complete" if loop.failure is None else "diverged",
+         "scenario": config.name,
+         "feedforward": config.control.feedforward, "torsion": config.control.torsion_mode,
+         "friction_compensation": config.control.compensate_friction,
+         "hold": config.control.hold,
+         "steady_state_window_s": window,
+         **m,
+         "timing": {"loop_wall_s": loop.wall, "simulated_s": sim_time,
+                    "real_time_factor": sim_time / loop.wall if loop.wall > 0 else None,
+                    "physics_steps_per_period": des.nsub,
+                    "physics_timestep_s": config.robot.physics.timestep},
+         "controller": design_summary(des, inp.J_identified),
+         "gravity": g.summary}
+    m["warnings"] = (inp.notes + coupled_notes(des.coupled, config.control.feedback)
+                     + ([why] if why else []) + m.get("warnings", []))
+    partial = loop.failure is not None
+    if partial:
+        t, j, reason = loop.failure
+        m["error"] = (f"the simulation diverged at t = {t:.4f} s, joint {j}: {reason}. Hint: a "
+                      f"smaller robot.physics.timestep ({config.robot.physics.timestep:g} s now) or "
+                      "smaller gains (control.lqr_q / control.lqr_r); check the coupled-plant pole "
+                      "magnitude printed above")
+        for w in m["warnings"]:
+            say("warning: " + w)
+    else:
+        print(format_metrics(m))
+    figures = plots and config.output.figures
+    finish = None if partial else (lambda stage: draw_outputs(stage, figures, video, quiet))
+    write_run(out, overwrite, sc, results, m, inp, partial=partial, finish=finish)
+    if partial:
+        raise SimulationError(m["error"] + f"; partial result in '{out}' (marked PARTIAL)")
+    return out
+
+
+def draw_outputs(stage: Path, figures: bool, video: bool, quiet: bool) -> None:
+    """Figures, video and report.md of the complete run staged in ``stage``, drawn before
+    the folder is renamed into place (an interrupt leaves no folder that looks complete).
+    The drawing functions run quiet: their messages would name the temporary folder."""
+    if figures:
+        from ur5_hd.outputs.plots import plot_run
+
+        say("plot: drawing the figures", quiet)
+        plot_run(stage, quiet=True)
+    if video:
+        from ur5_hd.outputs.video import render_run
+
+        say("render: video.mp4 (output.video_* of the run's config)", quiet)
+        render_run(stage, quiet=True)
+    if figures:
+        from ur5_hd.outputs.report import write_report
+
+        write_report(stage)                                   # after the video: links it
+
+
+def write_run(out: Path, overwrite: bool, sc: Scenario, results: dict, metrics: dict,
+              inp: Inputs, partial: bool, finish=None) -> None:
+    """Write the run folder inside :func:`~ur5_hd.io.staged_output_dir` and let
+    ``finish(stage)`` add the figures/report/video there before it is renamed into place."""
+    from ur5_hd import identification as ident
+    from ur5_hd import ik
+
+    with staged_output_dir(out, "run", overwrite) as stage:
+        atomic_savez(stage / "results.npz", **results)
+        atomic_write_text(stage / "config.yaml", yaml.safe_dump(sc.resolved, sort_keys=False))
+        ik.write_trajectory(stage / "trajectory.npz", inp.trajectory)
+        ident.write_inertia(stage, inp.inertia)
+        ident.write_gravity(stage, inp.gravity)
+        if partial:
+            atomic_write_text(stage / "PARTIAL", "This run diverged; the files hold the samples "
+                              "before the divergence only. See metrics.json 'error'.\n")
+        atomic_write_json(stage / "metrics.json", metrics)
+        if finish is not None:
+            finish(stage)
