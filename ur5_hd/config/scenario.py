@@ -134,7 +134,9 @@ class IdentificationConfig:
     averaged over the last ``hold_read_window`` [s]. Each hold starts with the springs
     carrying the model's hold torque (``hold_start: model``, settles at once) or unloaded
     (``unloaded``: the arm is released and the controller must find the torque; needs
-    ``hold_time`` of about 1 s).
+    ``hold_time`` of about 1 s). ``gravity_source`` picks the tau_g handed to the controller:
+    a phase fit through the measured hold torques (``measured``) or MuJoCo's exact G(q)
+    (``model``).
 
     Stiffness (the datasheet's measurement, :mod:`ur5_hd.identification.stiffness`): each
     gear size on a drive rig with its input locked and a torque applied at the output (an
@@ -166,6 +168,7 @@ class IdentificationConfig:
     transmission_ramp_time: Annotated[float, Unit("s")]
     transmission_output_inertia: Annotated[float, Unit("kg m^2")]
     inertia_source: Literal["protocol_average", "least_squares", "model"] = "protocol_average"
+    gravity_source: Literal["measured", "model"] = "measured"
 
     def __post_init__(self):
         if len(self.slopes) < 1:

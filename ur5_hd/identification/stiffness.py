@@ -279,22 +279,3 @@ def size_keys(arrays: dict[str, np.ndarray]) -> list[str]:
 def write_stiffness(directory: str | Path, arrays: dict[str, np.ndarray]) -> Path:
     """Write ``stiffness.npz`` into ``directory``."""
     return atomic_savez(Path(directory) / "stiffness.npz", **arrays)
-
-
-def summary(arrays: dict[str, np.ndarray], robot: RobotConfig) -> str:
-    """The read-back next to the datasheet values (printed by the CLI)."""
-    lines = ["stiffness (input locked, torque at the output; K fitted per region on the TR "
-             "loop, hysteresis loss and lost motion on the TN loop):"]
-    names = {size_key(n): n for n in robot.gears}
-    for key in size_keys(arrays):
-        g = robot.gears[names[key]]
-        K = arrays[f"K_{key}"]
-        ds = np.array([g.K1, g.K2, g.K3])
-        lines.append(f"  {names[key]}: K1/K2/K3 = " + " / ".join(f"{k:.5g}" for k in K)
-                     + " Nm/rad (datasheet " + " / ".join(f"{k:g}" for k in ds) + "; "
-                     + ", ".join(f"{100 * (k / d - 1):+.2f} %" for k, d in zip(K, ds)) + ")")
-        TL = float(arrays[f"lost_motion_torque_{key}"])
-        lines.append(f"      hysteresis loss {float(arrays[f'hysteresis_loss_{key}']) / ARCMIN:.3f}"
-                     f" arcmin, lost motion at +-{TL:.3g} Nm "
-                     f"{float(arrays[f'lost_motion_{key}']) / ARCMIN:.3f} arcmin")
-    return "\n".join(lines)

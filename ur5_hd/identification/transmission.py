@@ -204,15 +204,3 @@ def size_keys(arrays: dict[str, np.ndarray]) -> list[str]:
 def write_transmission(directory: str | Path, arrays: dict[str, np.ndarray]) -> Path:
     """Write ``transmission.npz`` into ``directory``."""
     return atomic_savez(Path(directory) / "transmission.npz", **arrays)
-
-
-def summary(arrays: dict[str, np.ndarray], robot: RobotConfig) -> str:
-    """Peak-to-peak error per size (printed by the CLI)."""
-    names = {size_key(n): n for n in robot.gears}
-    lines = ["transmission error (output unloaded, one output turn at constant speed; "
-             "error = q - q_w / N):"]
-    for key in size_keys(arrays):
-        p = float(arrays[f"peak_to_peak_{key}"])
-        lines.append(f"  {names[key]}: peak-to-peak {p / ARCMIN:.3f} arcmin ({p:.3g} rad) over "
-                     f"{len(arrays[f'error_{key}'])} samples")
-    return "\n".join(lines)
