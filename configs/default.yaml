@@ -97,9 +97,10 @@ identification:
   # Gear experiments, as the datasheet measures (ur5_hd/identification/stiffness.py,
   # transmission.py). Stiffness: input locked, a torque applied at the output, one loop
   # 0 -> +T -> -T -> +T per size with T = TR (all three regions) and T = TN (hysteresis loss
-  # and lost motion), the torque ramped (no steps) along T sin(5 pi/2 u), u a quintic
-  # smoothstep of t / stiffness_loop_time.
+  # and lost motion), the torque ramped (no steps) along T sin(phi), phi coming to rest at
+  # the turning points and, on the TN loop, dwelling where the loss and lost motion are read.
   stiffness_loop_time: {value: 2.0, unit: s, source: "design choice: quasi-static (doubling it changes the read-back K by < 0.5 %, the lossless rig's ringing)"}
+  stiffness_dwell_time: {value: 0.05, unit: s, source: "design choice: > 100 flexspline time constants c/K1 (0.24 ms, HFUS-20) and hysteresis slider lags: the reading is quasi-static"}
   stiffness_output_inertia: {value: 1.0e-4, unit: kg m^2, source: "design choice: a light output flange; its resonance on K1 (1.1-2 kHz) lies far above the loop's rate"}
   lost_motion_torque: {value: 0.04, unit: "1", source: "datasheet Table 21: lost motion at about +-4 % of the rated torque TN"}
   # Transmission error: input driven through one output turn at constant speed, output

@@ -86,42 +86,97 @@ def test_read_back_of_a_constructed_loop(key):
     assert abs(r.lost_motion - lm) < 1e-6 * lm
 
 
+def _maxwell_slip_loop(key, T_path, k, F):
+    """Torsion along a torque path T_path [Nm] of the datasheet curve in parallel with one
+    Maxwell-slip element (spring k [Nm/rad] in series with a slider of torque F [Nm]),
+    solved sample by sample: while the slider sticks at z, T = phi^-1(x) + k (x - z);
+    once |k (x - z)| would exceed F it slides and T = phi^-1(x) +- F."""
+    K1, K2, K3 = K_DATASHEET[key]
+    T1, T2 = T12[key]
+    grid = np.linspace(-0.02, 0.02, 400001)                   # torsion grid [rad]
+    curve = np.interp(grid, _datasheet_torsion(np.linspace(-500, 500, 200001), (K1, K2, K3),
+                                               T1, T2), np.linspace(-500, 500, 200001))
+    z, out = 0.0, []
+    for T in T_path:
+        stick = curve + k * (grid - z)                        # increasing in x
+        x = float(np.interp(T, stick, grid))
+        if abs(k * (x - z)) > F:
+            h = F if x > z else -F
+            x = float(np.interp(T - h, curve, grid))
+            z = x - h / k
+        out.append(x)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("key", ["hfus20", "hfus14"])
+def test_read_back_of_a_maxwell_slip_loop(key):
+    """A loop of the datasheet curve with a Maxwell-slip element (stiffness K1/4, slip
+    torque F = K1 h/2 for a loss h = 0.4 arcmin), solved here on its own: the read-back
+    gives K1/K2/K3 within 0.2 %, the loss 2 F/K1 = h and the lost motion 2 (TL + F)/K1 (the
+    slider slides on both branches at zero torque and at +-TL), to the torsion grid."""
+    h = 0.4 * ARCMIN
+    K1 = K_DATASHEET[key][0]
+    k, F = K1 / 4, K1 * h / 2
+    TL = LOST_MOTION_AT * TN[key]
+    loops = []
+    for peak, dw in ((TR[key], ()), (TN[key], (0.0, TL))):
+        T = st.loop_torque(peak, 2.0, 1e-3, dw, 0.01)
+        loops.append(st.Loop(np.arange(len(T)) * 1e-3, T, _maxwell_slip_loop(key, T, k, F)))
+    r = st.read_back(*loops, *T12[key], TL)
+    np.testing.assert_allclose(r.K, K_DATASHEET[key], rtol=2e-3)
+    assert r.hysteresis_loss == pytest.approx(2 * F / K1, abs=2e-7)
+    assert r.lost_motion == pytest.approx(2 * (TL + F) / K1, abs=2e-7)
+
+
 def test_loop_profile_is_zero_up_down_up_in_time_order():
-    T = st.loop_torque(10.0, 2.0, 1e-3)
-    assert T[0] == 0.0 and len(T) == 2001
-    i1 = int(np.argmax(T[:1000]))
+    """0 -> +T -> -T -> +T, monotone between the turning points, at rest (a repeated
+    sample) at each dwell torque on both closed branches."""
+    T = st.loop_torque(10.0, 2.0, 1e-3, dwell_torques=(0.0, 0.4), dwell=0.01)
+    assert T[0] == 0.0
+    i1 = int(np.argmax(T[: len(T) // 2]))
     i2 = i1 + int(np.argmin(T[i1:]))
     assert np.isclose(T[i1], 10.0) and np.isclose(T[i2], -10.0) and np.isclose(T[-1], 10.0)
     d = np.diff(T)
     assert (d[:i1] >= 0).all() and (d[i1:i2] <= 0).all() and (d[i2:] >= 0).all()
+    for lo, hi, levels in ((i1, i2, (0.4, 0.0)), (i2, len(T), (-0.4, 0.0))):
+        for level in levels:
+            assert np.sum(np.isclose(T[lo:hi], level, rtol=0, atol=1e-12)) >= 10, level
+    # without dwells the unloading branch at +x and the loading branch at +x pass at the
+    # same torque rate (the profile is symmetric: a damping torque cancels in the centre line)
+    T = st.loop_torque(10.0, 2.0, 1e-3)
+    i1 = int(np.argmax(T[: len(T) // 2]))
+    i2 = i1 + int(np.argmin(T[i1:]))
+    for x in (1.0, 5.0, 9.0):
+        k_down = i1 + int(np.argmin(np.abs(T[i1:i2] - x)))
+        k_up = i2 + int(np.argmin(np.abs(T[i2:] - x)))
+        assert abs(abs(T[k_down + 1] - T[k_down - 1]) - abs(T[k_up + 1] - T[k_up - 1])) \
+            < 0.02 * abs(T[k_up + 1] - T[k_up - 1])
 
 
 # ---- the seed's lossless gear on the rig --------------------------------------------------
 
 @pytest.mark.parametrize("key", ["hfus20", "hfus14"])
 def test_seed_loop_gives_the_datasheet_stiffness_back(seed_stiffness, key):
-    """K1/K2/K3 read back within 1 % (the brief's 2 %). The residual is the lossless rig's
-    ringing: crossing a break point changes the torsion rate by r (1/K1 - 1/K2) (r ~ 600
-    Nm/s at zero torque), which rings on at the 1-2 kHz output resonance with amplitude
-    ~1e-6 rad against ~4e-4 rad across the K1 band (0.3 %)."""
-    np.testing.assert_allclose(seed_stiffness[f"K_{key}"], K_DATASHEET[key], rtol=1e-2)
+    """K1/K2/K3 read back from the seed's loop to 1e-5 (the rig's output damper keeps the
+    output from ringing after the curve's corners; what is left is the quasi-static lag)."""
+    np.testing.assert_allclose(seed_stiffness[f"K_{key}"], K_DATASHEET[key], rtol=1e-5)
     # the loops reach +-TR and +-TN (to the sampling of the turning point; the last sample
     # is the final peak)
     peak, rated = st.loops_of(seed_stiffness, key)
-    assert np.isclose(peak.torque[-1], TR[key], rtol=1e-9)
+    assert np.isclose(peak.torque[-1], TR[key], rtol=1e-6)
     assert np.isclose(peak.torque.min(), -TR[key], rtol=1e-4)
-    assert np.isclose(rated.torque[-1], TN[key], rtol=1e-9)
+    assert np.isclose(rated.torque[-1], TN[key], rtol=1e-6)
 
 
 @pytest.mark.parametrize("key", ["hfus20", "hfus14"])
 def test_seed_loop_has_no_hysteresis(seed_stiffness, key):
-    """A lossless curve: the two branches coincide (to the ringing above, 1e-6 rad = 0.003
-    arcmin) and the lost motion is the K1 line's 2 TL / K1."""
-    assert abs(float(seed_stiffness[f"hysteresis_loss_{key}"])) < 2e-6
+    """A lossless curve: the two branches meet at zero torque (read at the dwell) and the
+    lost motion is the K1 line's 2 TL / K1."""
+    assert abs(float(seed_stiffness[f"hysteresis_loss_{key}"])) < 1e-12
     TL = LOST_MOTION_AT * TN[key]
     assert float(seed_stiffness[f"lost_motion_torque_{key}"]) == pytest.approx(TL, rel=1e-12)
     lm = 2 * TL / K_DATASHEET[key][0]
-    assert abs(float(seed_stiffness[f"lost_motion_{key}"]) - lm) < 2e-6
+    assert float(seed_stiffness[f"lost_motion_{key}"]) == pytest.approx(lm, rel=1e-6)
     assert lm < LOST_MOTION_BOUND
 
 
@@ -146,14 +201,14 @@ def test_locked_input_stays_put(seed_config):
 
 
 def test_slower_loop_changes_the_read_back_little(seed_config):
-    """Quasi-static: the loop at half the rate reads K back within 1 % of the default's."""
+    """Quasi-static: the loop at half the rate reads K back within 1e-5 of the default's."""
     slow = dataclasses.replace(seed_config, identification=dataclasses.replace(
         seed_config.identification,
         stiffness_loop_time=2 * seed_config.identification.stiffness_loop_time))
     a = st.identify_stiffness(seed_config, use_cache=False)
     b = st.identify_stiffness(slow, use_cache=False)
     for key in ("hfus20", "hfus14"):
-        np.testing.assert_allclose(a[f"K_{key}"], b[f"K_{key}"], rtol=1e-2)
+        np.testing.assert_allclose(a[f"K_{key}"], b[f"K_{key}"], rtol=1e-5)
 
 
 @pytest.mark.parametrize("key", ["hfus20", "hfus14"])

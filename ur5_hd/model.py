@@ -267,7 +267,7 @@ def _add_coulomb_offset(spec: mujoco.MjSpec, robot: RobotConfig, i: int) -> None
 
 def build_drive_rig(robot: RobotConfig, joint: int, load_inertia: float, *,
                     spring_damping: float = 0.0, lock_input: bool = False,
-                    output_torque: bool = False) -> mujoco.MjModel:
+                    output_torque: bool = False, output_damping: float = 0.0) -> mujoco.MjModel:
     """One harmonic drive of the arm on a fixed base driving a load (a test and study rig).
 
     Joint ``joint`` (0-based) is built by the same code as in :func:`build_spec` (same names
@@ -284,7 +284,10 @@ def build_drive_rig(robot: RobotConfig, joint: int, load_inertia: float, *,
     load about the rotor axis (site ``output``), the integral of its control [Nm/s]
     (``dyntype="integrator"``): a torque ramped between the control periods' samples, so a
     quasi-static torque loop excites no ringing of the undamped load at each sample (a held
-    torque would step every period). Its activation ``data.act`` is the applied torque.
+    torque would step every period). Its activation ``data.act`` is the commanded torque;
+    ``output_damping`` [Nm s/rad] adds the rig's own viscous damper on the output to it
+    (force = act - output_damping * dq about the axis), so ``data.actuator_force`` is the
+    torque the rig puts on the gear's output (what a load cell there reads).
     """
     from ur5_hd.errors import ModelError
 
@@ -320,7 +323,8 @@ def build_drive_rig(robot: RobotConfig, joint: int, load_inertia: float, *,
         act.gear = [0, 0, 0, 0, 0, 1.0]                     # torque about the site's z = axis
         act.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR
         act.gainprm = [1.0] + [0.0] * 9
-        act.biastype = mujoco.mjtBias.mjBIAS_NONE
+        act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        act.biasprm = [0.0, 0.0, -output_damping] + [0.0] * 7
     return spec.compile()
 
 

@@ -141,8 +141,9 @@ class IdentificationConfig:
     Stiffness (the datasheet's measurement, :mod:`ur5_hd.identification.stiffness`): each
     gear size on a drive rig with its input locked and a torque applied at the output (an
     output of inertia ``stiffness_output_inertia`` [kg m^2]), taken through one loop 0 -> +T
-    -> -T -> +T in ``stiffness_loop_time`` [s]; lost motion is read at
-    +-``lost_motion_torque`` [1] times the rated torque TN. Transmission error
+    -> -T -> +T in ``stiffness_loop_time`` [s], dwelling ``stiffness_dwell_time`` [s] where the
+    hysteresis loss (zero torque) and the lost motion (+-``lost_motion_torque`` [1] times the
+    rated torque TN) are read. Transmission error
     (:mod:`ur5_hd.identification.transmission`): the input driven by the rig's drive
     controller through one output turn at constant speed in ``transmission_turn_time`` [s]
     (after a smooth start over ``transmission_ramp_time`` [s]) with the output unloaded (its
@@ -162,6 +163,7 @@ class IdentificationConfig:
     hold_integral_bandwidth: Annotated[float, Unit("Hz")]
     hold_start: Literal["model", "unloaded"]
     stiffness_loop_time: Annotated[float, Unit("s")]
+    stiffness_dwell_time: Annotated[float, Unit("s")]
     stiffness_output_inertia: Annotated[float, Unit("kg m^2")]
     lost_motion_torque: Annotated[float, Unit("1")]
     transmission_turn_time: Annotated[float, Unit("s")]
@@ -178,7 +180,7 @@ class IdentificationConfig:
                 raise ConfigError(f"slopes.value[{e}]", row, "a combination with a non-zero slope")
         for name in ("measure_time", "measure_window", "fit_duration", "drive_bandwidth",
                      "drive_damping", "hold_time", "hold_read_window",
-                     "hold_integral_bandwidth", "stiffness_loop_time",
+                     "hold_integral_bandwidth", "stiffness_loop_time", "stiffness_dwell_time",
                      "stiffness_output_inertia", "lost_motion_torque",
                      "transmission_turn_time", "transmission_ramp_time",
                      "transmission_output_inertia"):

@@ -76,7 +76,8 @@ class Reading(NamedTuple):
 
 #: identification fields of the gear experiments (stiffness, transmission error) alone: the
 #: inertia and gravity results do not depend on them (their cache keys leave them out)
-GEAR_EXPERIMENT_FIELDS = ("stiffness_loop_time", "stiffness_output_inertia",
+GEAR_EXPERIMENT_FIELDS = ("stiffness_loop_time", "stiffness_dwell_time",
+                          "stiffness_output_inertia",
                           "lost_motion_torque", "transmission_turn_time",
                           "transmission_ramp_time", "transmission_output_inertia")
 
