@@ -156,6 +156,11 @@ control:
   # error | warn | ignore: a coupled pole the controller acts on with |z| >= 1 (rotors free or
   # stuck), or a wrist-3 spring mode the controller makes worse; not gated with feedback off
   stability_check: error
+  # inverse_dynamics only (the report scheme stays the report's): what the feedforward
+  # compensates of the gear beyond the stiffness curve and friction, each where the robot's
+  # model has it: flexspline damping (c ds_des/dt), hysteresis (the element inverted along the
+  # desired torque), transmission error (the map measured by `ur5-hd identify transmission`)
+  compensate: {damping: true, hysteresis: true, transmission_error: true}
 
 simulation:
   spring: native                     # native (C) | callback (Python passive force), same physics

@@ -7,6 +7,7 @@ from typing import NamedTuple
 
 import mujoco
 import numpy as np
+import pytest
 
 from ur5_hd.control import feedforward as ffm
 from ur5_hd.control.linear_model import joint_models
@@ -183,3 +184,87 @@ def test_interval_average_hold(robot):
     ffs = ffm.compute(traj, dr, mode="report", torsion="linear", J=J, tau_g=np.zeros((30, 6)),
                       hold="sample")
     np.testing.assert_array_equal(ffs.u_hold, ffs.u_ff)
+
+
+# ---- gear compensation ------------------------------------------------------------------
+
+def _curve_torque(s, K, T1, T2):
+    """T(s) of the datasheet curve from its typed numbers (second derivation)."""
+    K1, K2, K3 = K
+    a = np.abs(s)
+    p1 = T1 / K1
+    p2 = p1 + (T2 - T1) / K2
+    t = np.where(a <= p1, K1 * a, np.where(a <= p2, T1 + K2 * (a - p1), T2 + K3 * (a - p2)))
+    return np.sign(s) * t
+
+
+def _play(x, w):
+    """Slider of a Maxwell-slip element along torsion x [rad], play half width w [rad]:
+    stays while |x - z| <= w (the forward model, written here on its own)."""
+    z = np.empty_like(x)
+    zi = x[0]
+    for i, xi in enumerate(x):
+        zi = min(max(zi, xi - w), xi + w)
+        z[i] = zi
+    return z
+
+
+def test_hysteresis_inverse_carries_the_desired_torque(robot):
+    """Along a torque path with reversals (all three regions of the HFUS-20), the torsion
+    the inverse returns, put through the forward element (its own play operator here), gives
+    T(x) + k (x - z) = the desired torque to round-off, and the slider it reports is the
+    forward one."""
+    d = drives(robot)[1]
+    k, F = 4000.0, 0.6
+    t = np.linspace(0, 3, 3001)
+    target = 40 * np.sin(2 * np.pi * t) + 15 * np.sin(7 * t) + 2 * np.sin(40 * t)
+    x, z = ffm.torsion_with_hysteresis(target, d.curve, k, F)
+    z_fwd = _play(x, F / k)
+    np.testing.assert_allclose(z, z_fwd, rtol=0, atol=1e-15)
+    got = _curve_torque(x, (1.6e4, 2.5e4, 2.9e4), 7.0, 25.0) + k * (x - z_fwd)
+    np.testing.assert_allclose(got, target, rtol=0, atol=1e-9)
+    assert np.abs(k * (x - z)).max() == pytest.approx(F, rel=1e-9)   # it does slide
+
+
+def test_damping_compensated_torsion_carries_the_desired_torque(robot):
+    """T(s) + c ds/dt = tau along a smooth path inside the K1 region (no corner: s is smooth;
+    ds/dt by an independent central difference), to the difference's accuracy."""
+    dr = drives(robot)
+    t = np.arange(4000) * 1e-3
+    amp = [6.0, 6.0, 6.0, 1.5, 1.5, 1.5]                         # < T1 = 7 / 2 Nm
+    tau = np.column_stack([amp[i] * np.sin(3 * t + i) for i in range(6)])
+    c = np.full(6, 3.8)
+    s, z = ffm.gear_torsion(tau, 1e-3, dr, ffm.Compensation(c))
+    assert z is None
+    ds = np.gradient(s, 1e-3, axis=0)
+    T = np.column_stack([dr[i].curve.torque(s[:, i]) for i in range(6)])
+    inner = slice(10, -10)
+    np.testing.assert_allclose((T + c * ds)[inner], tau[inner], rtol=0, atol=1e-5)
+    # and without the compensation the damping torque is what is missing
+    s0 = np.column_stack([dr[i].curve.torsion(tau[:, i]) for i in range(6)])
+    assert np.abs(s - s0).max() > 1e-7
+
+
+def test_wave_generator_reference_puts_the_gear_output_on_the_reference():
+    """With e(q_w) = a sin 2 q_w + b sin(q_w / N): q_w / N + e(q_w) = r to round-off, and
+    dq_w, ddq_w are q_w's time derivatives (independent central differences)."""
+    N = 100.0
+    a, b = 8.7e-5, 2.9e-5
+
+    def e(q, nu=0):
+        return [a * np.sin(2 * q) + b * np.sin(q / N),
+                2 * a * np.cos(2 * q) + b / N * np.cos(q / N),
+                -4 * a * np.sin(2 * q) - b / N**2 * np.sin(q / N)][nu]
+
+    t = np.arange(3000) * 1e-3
+    r = np.column_stack([0.3 * np.sin(2 * t + i) + 0.1 * i for i in range(6)])
+    dr = np.column_stack([0.6 * np.cos(2 * t + i) for i in range(6)])
+    ddr = np.column_stack([-1.2 * np.sin(2 * t + i) for i in range(6)])
+    q_w, dq_w, ddq_w, e1 = ffm.wave_generator_reference(r, dr, ddr, np.full(6, N), [e] * 6)
+    np.testing.assert_allclose(q_w / N + e(q_w), r, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(e1, e(q_w, 1), rtol=1e-14)
+    inner = slice(5, -5)
+    np.testing.assert_allclose(np.gradient(q_w, 1e-3, axis=0)[inner], dq_w[inner],
+                               rtol=0, atol=2e-3 * np.abs(dq_w).max())
+    np.testing.assert_allclose(np.gradient(dq_w, 1e-3, axis=0)[inner], ddq_w[inner],
+                               rtol=0, atol=2e-2 * np.abs(ddq_w).max())

@@ -204,6 +204,20 @@ class IdentificationConfig:
 
 
 @section
+class CompensationConfig:
+    """What the ``inverse_dynamics`` feedforward compensates of the gear beyond its
+    stiffness curve and friction (each only where the robot's model has the effect,
+    ``robot.fidelity`` / ``robot.hd_effects``; the report scheme compensates none): the
+    flexspline ``damping`` (c ds_des/dt), the ``hysteresis`` (its element inverted along the
+    desired torque) and the ``transmission_error`` (the map measured by ``ur5-hd identify
+    transmission``); see :mod:`ur5_hd.control.feedforward`."""
+
+    damping: bool = True
+    hysteresis: bool = True
+    transmission_error: bool = True
+
+
+@section
 class ControlConfig:
     """Decentralized controller (seed sections 5, 6); see :mod:`ur5_hd.control`.
 
@@ -222,7 +236,9 @@ class ControlConfig:
     units) and ``lqr_r`` [1] on tau_w; ``link_feedback[i]`` false designs joint i as a rigid
     joint on its motor encoder alone (for a spring mode above the Nyquist frequency). The
     coupled sampled closed loop of the full flexible plant is checked at ``check_points``
-    poses along the path; ``stability_check`` says what a pole with |z| >= 1 does."""
+    poses along the path; ``stability_check`` says what a pole with |z| >= 1 does.
+    ``compensate`` (:class:`CompensationConfig`): the gear effects the inverse-dynamics
+    feedforward compensates."""
 
     feedforward: Literal["report", "inverse_dynamics"]
     torsion: Literal["auto", "linear", "nonlinear"]
@@ -235,6 +251,7 @@ class ControlConfig:
     link_feedback: tuple[bool, bool, bool, bool, bool, bool]
     check_points: int
     stability_check: Literal["error", "warn", "ignore"]
+    compensate: CompensationConfig = CompensationConfig()
 
     def __post_init__(self):
         v.positive("friction_smoothing_speed.value", self.friction_smoothing_speed)

@@ -32,6 +32,20 @@ inverse dynamics are smooth, exactly computed samples (machine precision), so 7-
 order) finite-difference stencils of the samples are accurate to ~1e-9 of their size; they
 are not differences of noisy data.
 
+Gear compensation (:class:`Compensation`, ``control.compensate``; used by ``design`` with
+``inverse_dynamics`` only: the report scheme stays the report's): the flexspline torque on
+the link is ``T(x) + c dx/dt + h`` with ``x`` the true torsion, ``c`` the flexspline damping
+and ``h`` the hysteresis element's torque; the link needs ``tau_link`` of it. So the torsion
+reference solves ``T(s_des) + c ds_des/dt + h(s_des history) = tau_link``
+(:func:`gear_torsion`: the hysteresis inverted along the desired torque sample by sample,
+:func:`torsion_with_hysteresis`; the damping term by fixed-point passes), and with a
+transmission error ``e(q_w)`` (the map *measured* by ``identify transmission``, not the
+model's function) the wave generator must put the gear output at ``q_des + s_des``:
+``q_w_des / N + e(q_w_des) = q_des + s_des`` (:func:`wave_generator_reference`), and the
+motor carries the flexspline torque through ``1/N + e'(q_w)``::
+
+    u_ff = tau_link (1/N + e'(q_w_des)) + B_mw dq_w_des + J_mw ddq_w_des + f_c / N
+
 Zero-order hold: the controller holds each torque for a control period. ``hold: average``
 holds the mean of the feedforward over the period (trapezoid of its two end samples, error
 O(T^2)), removing the half-period lag that holding the start-of-period sample (``hold:
@@ -65,6 +79,8 @@ class Feedforward(NamedTuple):
         u_hold: motor torque held over period k, from t_k to t_k+1 [Nm, motor side].
         friction: Coulomb compensation included in u_ff [Nm, motor side].
         dtau_link: rate of ``tau_link`` [Nm/s].
+        slip: the hysteresis sliders' angles along the reference [rad] (None when the
+            hysteresis is not compensated).
     """
 
     t: np.ndarray
@@ -81,6 +97,7 @@ class Feedforward(NamedTuple):
     u_hold: np.ndarray
     friction: np.ndarray
     dtau_link: np.ndarray
+    slip: np.ndarray | None = None
 
     @property
     def x_des(self) -> np.ndarray:
@@ -150,10 +167,114 @@ def coulomb_compensation(drives, dtheta: np.ndarray, smoothing_speed: float) -> 
     return c_sym * np.tanh(dtheta / smoothing_speed) + mean
 
 
+class Compensation(NamedTuple):
+    """What the feedforward compensates of the gear beyond the stiffness curve and friction
+    (``control.compensate``; module docstring "Gear compensation").
+
+    Attributes:
+        damping: (6,) flexspline damping c [Nm s/rad] to compensate (0: none).
+        hysteresis: Per joint ``(k, F)``: stiffness [Nm/rad] and slip torque [Nm] of the
+            hysteresis element to invert, or None for none at all.
+        transmission: Per joint a callable ``e(q_w, nu)`` (the measured map,
+            :func:`ur5_hd.identification.transmission.error_map`): error [rad, output side]
+            and its ``nu``-th derivative in q_w, or None for none.
+    """
+
+    damping: np.ndarray
+    hysteresis: tuple | None = None
+    transmission: tuple | None = None
+
+
+def _inverse_scalar(K1, K2, K3, T1, T2, phi1, phi2, T: float) -> float:
+    """phi(T) of a piecewise-linear odd curve [rad] (one torque [Nm], plain floats)."""
+    a = -T if T < 0 else T
+    if a <= T1:
+        x = a / K1
+    elif a <= T2:
+        x = phi1 + (a - T1) / K2
+    else:
+        x = phi2 + (a - T2) / K3
+    return -x if T < 0 else x
+
+
+def torsion_with_hysteresis(target: np.ndarray, curve, k: float, F: float) -> tuple[np.ndarray, np.ndarray]:
+    """Torsion x [rad] and slider angle z [rad] (n,) along which the stiffness curve plus a
+    Maxwell-slip element (spring ``k`` [Nm/rad] in series with a slider of torque ``F``
+    [Nm]) carries the torque ``target`` [Nm] (n,), in time order: the element's inverse
+    along the desired torque. Per sample, with the slider at z from the sample before:
+    stuck, T(x) + k (x - z) = target (the curve with every slope raised by k, solved
+    exactly); if that needs |k (x - z)| > F the slider slides, T(x) = target -+ F and
+    z = x -+ F/k. The element starts relaxed (h = 0)."""
+    c = curve
+    K1, K2, K3, T1, T2, p1, p2 = c.K1, c.K2, c.K3, c.T1, c.T2, c.phi1, c.phi2
+    stick = (K1 + k, K2 + k, K3 + k, T1 + k * p1, T2 + k * p2, p1, p2)
+    plain = (K1, K2, K3, T1, T2, p1, p2)
+    xs, zs = np.empty(len(target)), np.empty(len(target))
+    z = None
+    w = F / k
+    for i, T in enumerate(np.asarray(target, float).tolist()):
+        if z is None:
+            x = _inverse_scalar(*plain, T)
+            z = x
+        else:
+            x = _inverse_scalar(*stick, T + k * z)
+            if x - z > w:
+                x = _inverse_scalar(*plain, T - F)
+                z = x - w
+            elif z - x > w:
+                x = _inverse_scalar(*plain, T + F)
+                z = x + w
+        xs[i], zs[i] = x, z
+    return xs, zs
+
+
+def gear_torsion(tau, dt: float, drives, comp: Compensation, passes: int = 3):
+    """Torsion [rad] (n, 6) whose flexspline torque T(s) + c ds/dt + h is ``tau`` [Nm]
+    (n, 6) along the path sampled every ``dt`` [s], and the hysteresis sliders' angles z
+    [rad] (n, 6; None without hysteresis): ``passes`` fixed-point passes on the damping
+    term c ds/dt (ds from the previous pass by :func:`sample_derivatives`; it is a few mNm,
+    and a pass shrinks its error at angular frequency w by c w / K, < 0.25 up to the
+    Nyquist frequency of the samples)."""
+    tau = np.asarray(tau, float)
+    c = np.asarray(comp.damping, float)
+    s = np.column_stack([d.curve.torsion(tau[:, i]) for i, d in enumerate(drives)])
+    z = None
+    for _ in range(passes if c.any() else 1):
+        target = tau - (c * sample_derivatives(s, dt)[0] if c.any() else 0.0)
+        if comp.hysteresis is None:
+            s = np.column_stack([d.curve.torsion(target[:, i]) for i, d in enumerate(drives)])
+            continue
+        z = np.empty_like(s)
+        for i, d in enumerate(drives):
+            k, F = comp.hysteresis[i]
+            if F > 0:
+                s[:, i], z[:, i] = torsion_with_hysteresis(target[:, i], d.curve, k, F)
+            else:
+                s[:, i] = d.curve.torsion(target[:, i])
+                z[:, i] = s[:, i]
+    return s, z
+
+
+def wave_generator_reference(r, dr, ddr, N, maps, iterations: int = 8):
+    """Motor angle, speed, acceleration [rad, rad/s, rad/s^2] (n, 6) whose gear output
+    q_w / N + e(q_w) follows ``r`` [rad] (and ``dr``, ``ddr``): q_w by fixed-point iteration
+    q_w = N (r - e(q_w)) (contraction N e' ~ 2e-2), then d/dt of r = q_w/N + e(q_w):
+    dq_w = dr / (1/N + e'), ddq_w = (ddr - e'' dq_w^2) / (1/N + e'). Returns also e'(q_w)."""
+    q_w = N * r
+    for _ in range(iterations):
+        q_w = N * (r - np.column_stack([m(q_w[:, i]) for i, m in enumerate(maps)]))
+    e1 = np.column_stack([m(q_w[:, i], 1) for i, m in enumerate(maps)])
+    e2 = np.column_stack([m(q_w[:, i], 2) for i, m in enumerate(maps)])
+    dq_w = dr / (1 / N + e1)
+    ddq_w = (ddr - e2 * dq_w**2) / (1 / N + e1)
+    return q_w, dq_w, ddq_w, e1
+
+
 def compute(traj, drives: tuple[HarmonicDrive, ...], *, mode: FeedforwardMode,
             torsion: TorsionMode, J=None, tau_g=None, tau_g_rates=None, rigid_model=None,
             friction: bool = False, smoothing_speed: float | None = None,
-            hold: Literal["average", "sample"] = "average") -> Feedforward:
+            hold: Literal["average", "sample"] = "average",
+            compensation: Compensation | None = None) -> Feedforward:
     """The feedforward along ``traj`` (a :class:`~ur5_hd.trajectory.JointTrajectory`).
 
     Args:
@@ -169,6 +290,9 @@ def compute(traj, drives: tuple[HarmonicDrive, ...], *, mode: FeedforwardMode,
         smoothing_speed: v_s of the compensation [rad/s at the gear output]
             (``control.friction_smoothing_speed``; required with ``friction``).
         hold: ``average`` or ``sample`` (module docstring).
+        compensation: The gear's damping, hysteresis and transmission error to compensate
+            (:class:`Compensation`, module docstring); None: none (the torsion is then the
+            stiffness curve's alone, per ``torsion``).
     """
     t = np.asarray(traj.t, dtype=float)
     dt = float(t[1] - t[0])
@@ -203,15 +327,27 @@ def compute(traj, drives: tuple[HarmonicDrive, ...], *, mode: FeedforwardMode,
     else:
         raise ValueError(f"unknown torsion mode {torsion!r}")
     ds, dds = dtau / slope, ddtau / slope
-    q_w = N * (q + s)
-    dq_w = N * (dq + ds)
-    ddq_w = N * (ddq + dds)
+    comp = compensation
+    z = None
+    if comp is not None and (np.any(comp.damping) or comp.hysteresis is not None):
+        if torsion != "nonlinear":
+            raise ValueError("the gear compensation needs torsion: nonlinear")
+        s, z = gear_torsion(tau, dt, drives, comp)
+        ds, dds = sample_derivatives(s, dt)
+    e1 = 0.0
+    if comp is not None and comp.transmission is not None:
+        q_w, dq_w, ddq_w, e1 = wave_generator_reference(q + s, dq + ds, ddq + dds, N,
+                                                        comp.transmission)
+    else:
+        q_w = N * (q + s)
+        dq_w = N * (dq + ds)
+        ddq_w = N * (ddq + dds)
     if friction and smoothing_speed is None:
         raise ValueError("the friction compensation needs smoothing_speed "
                          "(control.friction_smoothing_speed)")
     fc = (coulomb_compensation(drives, dq_w / N, smoothing_speed) / N if friction
           else np.zeros_like(tau))
-    u = tau / N + Bm * dq_w + Jm * ddq_w + fc
+    u = tau * (1 / N + e1) + Bm * dq_w + Jm * ddq_w + fc
     if hold == "average":
         u_hold = u.copy()
         u_hold[:-1] = 0.5 * (u[:-1] + u[1:])
@@ -219,7 +355,7 @@ def compute(traj, drives: tuple[HarmonicDrive, ...], *, mode: FeedforwardMode,
         u_hold = u.copy()
     else:
         raise ValueError(f"unknown hold {hold!r}")
-    return Feedforward(t, q, dq, ddq, tau, s, ds, q_w, dq_w, ddq_w, u, u_hold, fc, dtau)
+    return Feedforward(t, q, dq, ddq, tau, s, ds, q_w, dq_w, ddq_w, u, u_hold, fc, dtau, z)
 
 
 def plant_torsion(drives, tau_link, dtau_link) -> tuple[np.ndarray, np.ndarray]:
