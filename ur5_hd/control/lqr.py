@@ -18,7 +18,7 @@ which leaves its link's spring mode without drive damping or direct control acti
 
 from __future__ import annotations
 
-import copy
+import contextlib
 from typing import NamedTuple
 
 import mujoco
@@ -236,25 +236,28 @@ def standstill(arm, dq_w_des, u_ff, tau_link, speed: float) -> np.ndarray:
 def sampled_plant(arm, nsub: int, eps: float = 1e-6, locked=None) -> tuple[np.ndarray, np.ndarray]:
     """Linearised map of one held control period of the flexible arm at its current state.
 
-    ``mjd_transitionFD`` gives ``dz' = A1 dz + B1 du`` over one physics step (z: the 24
-    tangent-space coordinates [dqpos, qvel]; u: the six motor torques tau_w); holding u for
-    ``nsub`` steps gives ``A = A1^nsub`` and ``B = (sum_j A1^j) B1``. Friction loss is
-    removed from the linearised copy (a non-smooth constraint: sliding it adds no
-    derivative). A rotor that sticks on it instead is locked with ``locked`` ((6,) bool):
-    its armature is multiplied by :data:`LOCK_FACTOR`, so it does not move in the copy;
-    :func:`reduced` then removes its two states."""
+    ``mjd_transitionFD`` gives ``dz' = A1 dz + B1 du`` over one physics step (z: the
+    2 nv + na tangent-space coordinates [dqpos, qvel, act], every state the model
+    integrates; u: the six motor torques tau_w); holding u for ``nsub`` steps gives
+    ``A = A1^nsub`` and ``B = (sum_j A1^j) B1``. Friction loss is removed while linearising
+    (a non-smooth constraint: sliding it adds no derivative). A rotor that sticks on it
+    instead is locked with ``locked`` ((6,) bool): its armature is multiplied by
+    :data:`LOCK_FACTOR`, so it does not move; :func:`kept_states` then removes its two
+    states."""
     m = arm.model
-    mc = _smooth_copy(m)
-    if locked is not None:
-        mc.dof_armature[arm.motor_dof[np.asarray(locked, bool)]] *= LOCK_FACTOR
-    d = mujoco.MjData(mc)
-    d.qpos[:], d.qvel[:], d.ctrl[:] = arm.data.qpos, arm.data.qvel, arm.data.ctrl
-    d.time = arm.data.time
-    mujoco.mj_forward(mc, d)
     nx = 2 * m.nv + m.na
     A1 = np.zeros((nx, nx))
     B1 = np.zeros((nx, m.nu))
-    mujoco.mjd_transitionFD(mc, d, eps, True, A1, B1, None, None)
+    # linearised on the arm's own model, changed for the call and restored: the arm's
+    # passive-force callback (arm.stepping) recognises its model, so every force the arm
+    # adds in Python is in the derivative too
+    with _smoothed(arm, locked), arm.stepping():
+        d = mujoco.MjData(m)
+        d.qpos[:], d.qvel[:], d.ctrl[:] = arm.data.qpos, arm.data.qvel, arm.data.ctrl
+        d.act[:] = arm.data.act
+        d.time = arm.data.time
+        mujoco.mj_forward(m, d)
+        mujoco.mjd_transitionFD(m, d, eps, True, A1, B1, None, None)
     B1 = B1[:, arm.actuator]
     A = np.eye(nx)
     S = np.zeros((nx, nx))
@@ -264,10 +267,21 @@ def sampled_plant(arm, nsub: int, eps: float = 1e-6, locked=None) -> tuple[np.nd
     return A, S @ B1
 
 
-def _smooth_copy(m: mujoco.MjModel) -> mujoco.MjModel:
-    mc = copy.deepcopy(m)
-    mc.dof_frictionloss[:] = 0.0
-    return mc
+@contextlib.contextmanager
+def _smoothed(arm, locked=None):
+    """``arm.model`` without friction loss (a non-smooth constraint: sliding it adds no
+    derivative) and with the rotors ``locked`` ((6,) bool) locked (armature times
+    :data:`LOCK_FACTOR`), restored on exit."""
+    m = arm.model
+    friction, armature = m.dof_frictionloss.copy(), m.dof_armature.copy()
+    try:
+        m.dof_frictionloss[:] = 0.0
+        if locked is not None:
+            m.dof_armature[arm.motor_dof[np.asarray(locked, bool)]] *= LOCK_FACTOR
+        yield m
+    finally:
+        m.dof_frictionloss[:] = friction
+        m.dof_armature[:] = armature
 
 
 def kept_states(arm, locked=None) -> np.ndarray:
