@@ -92,6 +92,47 @@ gears:
     average_torque: {value: 49.0, unit: Nm}
     momentary_peak_torque: {value: 147.0, unit: Nm}
     max_input_speed_rpm: {value: 6500.0, unit: rpm}
+    # Flexspline losses and kinematic error (robot.fidelity: full), see HFUS-14 below for
+    # the common reasoning.
+    flexspline_damping:
+      value: 3.8
+      unit: Nm s/rad
+      source: >-
+        modelling choice: c = 2 zeta sqrt(K1 J) with zeta = 1 % for the gear's least damped
+        joint at the home pose with its rotor held (joint 2, link-side inertia J = M_22 =
+        2.257 kg m^2, 13.4 Hz); joints 1 and 3 get 1.63 % and 1.81 %. Between steel's
+        material damping (zeta 1e-4..1e-3) and the few per cent quoted for measured
+        harmonic-drive joint resonances (which include bearings and the motor side).
+    hysteresis_loss:
+      value: 7.27220521664304e-05
+      unit: rad
+      source: >-
+        modelling choice, 0.25 arcmin, inside the datasheet's < 1 arcmin (Table 21). The
+        lost motion read on the +-TN loop is 2 (0.04 TN + F)/K1 = 2*0.04 TN/K1 + loss
+        (F = K1 loss/2 the slip torque): 2.0e-4 rad + loss = 0.94 arcmin, inside its
+        < 1 arcmin bound (Table 21); the loss cannot exceed 0.31 arcmin for that.
+    hysteresis_stiffness:
+      value: 4000.0
+      unit: Nm/rad
+      source: >-
+        modelling choice, K1/4: after a reversal the loop's branch turns over 2F/k of
+        torsion (2.9e-4 rad); while the slip element sticks (small vibrations) the
+        flexspline is K1 + k = 1.25 K1 stiff (its modes 12 % higher than with K1).
+    transmission_error_input2:
+      value: 8.72664625997165e-05
+      unit: rad
+      source: >-
+        modelling choice, 0.3 arcmin amplitude of the component at twice the wave-generator
+        angle, the dominant one of harmonic-drive kinematic error (Tuttle and Seering,
+        IEEE Trans. Robot. Autom. 12(3), 1996; Ghorbel, Gandhi and Alpeter, ASME J. Mech.
+        Des. 123(1), 2001). With the once-per-output-turn term: peak-to-peak 0.80 arcmin
+        over an output turn, inside the datasheet's < 1 arcmin (Table 21).
+    transmission_error_output1:
+      value: 2.90888208665722e-05
+      unit: rad
+      source: >-
+        modelling choice, 0.1 arcmin amplitude once per output turn (flexspline /
+        circular-spline eccentricity; same references)
   HFUS-14:
     source: Harmonic Drive AG doc. 1019645, HFUS-14-100-2UH
     ratio: {value: 100.0, unit: "1"}
@@ -106,6 +147,38 @@ gears:
     average_torque: {value: 11.0, unit: Nm}
     momentary_peak_torque: {value: 54.0, unit: Nm}
     max_input_speed_rpm: {value: 8500.0, unit: rpm}
+    # Flexspline losses and kinematic error (robot.fidelity: full). The datasheet bounds
+    # them (Table 21) but gives no values: each is a modelling choice inside its bound.
+    flexspline_damping:
+      value: 0.17
+      unit: Nm s/rad
+      source: >-
+        modelling choice: c = 2 zeta sqrt(K1 J) with zeta = 1 % for the gear's least damped
+        joint at the home pose with its rotor held (joint 4, J = M_44 = 0.01569 kg m^2,
+        87 Hz); joints 5 and 6 get 2.33 % (205 Hz) and 12.4 % (1.09 kHz): a viscous
+        damper's ratio grows with the frequency. Between steel's material damping (zeta
+        1e-4..1e-3) and the few per cent quoted for measured harmonic-drive joint resonances.
+    hysteresis_loss:
+      value: 1.16355283466289e-04
+      unit: rad
+      source: >-
+        modelling choice, 0.4 arcmin, inside the datasheet's < 1 arcmin (Table 21); lost
+        motion on the +-TN loop 2*0.04 TN/K1 + loss = 1.33e-4 rad + loss = 0.86 arcmin,
+        inside its < 1 arcmin bound (the loss cannot exceed 0.54 arcmin for that).
+    hysteresis_stiffness:
+      value: 1175.0
+      unit: Nm/rad
+      source: modelling choice, K1/4 (see HFUS-20)
+    transmission_error_input2:
+      value: 1.30899693899575e-04
+      unit: rad
+      source: >-
+        modelling choice, 0.45 arcmin at twice the wave-generator angle (see HFUS-20);
+        peak-to-peak 1.20 arcmin over an output turn, inside the datasheet's < 1.5 arcmin
+    transmission_error_output1:
+      value: 4.36332312998582e-05
+      unit: rad
+      source: modelling choice, 0.15 arcmin once per output turn (see HFUS-20)
 
 # Seed section 2: HFUS-20 on base, shoulder, elbow; HFUS-14 on the three wrists.
 joint_gears: [HFUS-20, HFUS-20, HFUS-20, HFUS-14, HFUS-14, HFUS-14]
@@ -152,12 +225,26 @@ physics:
   # motor side at half breakaway on an HFUS-14); one noslip iteration holds it to round-off
   # (< 1e-17 rad) for +5 % step cost (tests/test_harmonic_drive.py).
   noslip_iterations: 1
+  hysteresis_slip_timeconst:
+    value: 2.0e-4
+    unit: s
+    source: >-
+      numerical (not physical): the Maxwell-slip element is massless; MuJoCo integrates it
+      as a hinge with viscous damping k tau and armature k tau^2/8 (overdamped), so it
+      follows the torsion with a lag tau; 4 steps keep it stable and its rate-dependent
+      torque k tau ds/dt below 1e-3 Nm at the loops' torsion rates (1e-3 rad/s).
   rotor_placeholder_mass:
     value: 1.0e-12
     unit: kg
     source: >-
       not physical: MuJoCo refuses moving bodies without mass; the rotors add no mass
       (seed: the link masses include the gears), only their inertia, as reflected armature.
+
+# Model fidelity: seed = the report's gear (stiffness curve and friction only), full = plus
+# flexspline damping, hysteresis and transmission error. hd_effects switches each effect on
+# its own: auto (follows fidelity), true or false.
+fidelity: full
+hd_effects: {damping: auto, hysteresis: auto, transmission_error: auto}
 
 # Named keyframe 'home' of the model, and the IK's initial guess.
 home_deg: {value: [0.0, -90.0, 90.0, -90.0, -90.0, 0.0], unit: deg, source: UR5 "home" pose}

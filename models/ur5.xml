@@ -18,13 +18,13 @@
       <joint solreffriction="0.0001" solimpfriction="0.9999 0.9999" armature="0.091" damping="6.4" frictionloss="1.15" />
     </default>
     <default class="hfus14_spring">
-      <joint stiffness="4700" />
+      <joint stiffness="4700" damping="0.17" />
     </default>
     <default class="hfus20_motor">
       <joint solreffriction="0.0001" solimpfriction="0.9999 0.9999" armature="0.404" damping="6.4" frictionloss="1.15" />
     </default>
     <default class="hfus20_spring">
-      <joint stiffness="16000" />
+      <joint stiffness="16000" damping="3.8" />
     </default>
   </default>
   <worldbody>
@@ -103,6 +103,30 @@
         </body>
       </body>
     </body>
+    <body name="slip1">
+      <inertial pos="0.0 0.0 0.001" mass="1e-12" diaginertia="1e-12 1e-12 1e-12" quat="1.0 0.0 0.0 0.0" />
+      <joint name="slip1" armature="2e-05" damping="0.8" />
+    </body>
+    <body name="slip2">
+      <inertial pos="0.0 0.0 0.001" mass="1e-12" diaginertia="1e-12 1e-12 1e-12" quat="1.0 0.0 0.0 0.0" />
+      <joint name="slip2" armature="2e-05" damping="0.8" />
+    </body>
+    <body name="slip3">
+      <inertial pos="0.0 0.0 0.001" mass="1e-12" diaginertia="1e-12 1e-12 1e-12" quat="1.0 0.0 0.0 0.0" />
+      <joint name="slip3" armature="2e-05" damping="0.8" />
+    </body>
+    <body name="slip4">
+      <inertial pos="0.0 0.0 0.001" mass="1e-12" diaginertia="1e-12 1e-12 1e-12" quat="1.0 0.0 0.0 0.0" />
+      <joint name="slip4" armature="5.8750000000000005e-06" damping="0.23500000000000001" />
+    </body>
+    <body name="slip5">
+      <inertial pos="0.0 0.0 0.001" mass="1e-12" diaginertia="1e-12 1e-12 1e-12" quat="1.0 0.0 0.0 0.0" />
+      <joint name="slip5" armature="5.8750000000000005e-06" damping="0.23500000000000001" />
+    </body>
+    <body name="slip6">
+      <inertial pos="0.0 0.0 0.001" mass="1e-12" diaginertia="1e-12 1e-12 1e-12" quat="1.0 0.0 0.0 0.0" />
+      <joint name="slip6" armature="5.8750000000000005e-06" damping="0.23500000000000001" />
+    </body>
   </worldbody>
   <tendon>
     <fixed name="spring1_k2" stiffness="9000" springlength="-0.0004375 0.0004375">
@@ -157,6 +181,6 @@
     <general name="coulomb_offset6" joint="motor6" group="5" biastype="affine" gainprm="0" biasprm="-0.05" />
   </actuator>
   <keyframe>
-    <key name="home" qpos="0.0 0.0 -1.5707963267948966 0.0 1.5707963267948966 0.0 -1.5707963267948966 0.0 -1.5707963267948966 0.0 0.0 0.0" />
+    <key name="home" qpos="0.0 0.0 -1.5707963267948966 0.0 1.5707963267948966 0.0 -1.5707963267948966 0.0 -1.5707963267948966 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0" />
   </keyframe>
 </mujoco>

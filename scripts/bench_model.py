@@ -1,25 +1,32 @@
-"""Cost of one physics step of the full flexible model (issue 2, "Speed").
+"""Cost of one physics step of the flexible model, per fidelity.
 
 Prints the median over repeated runs of:
 
-* ``bare``     -- ``mujoco.mj_step(m, d)`` in a Python loop, no callback (the native model:
-  the exact curve as joint stiffness K1 + two dead-band tendon springs per joint);
+* ``bare``     -- the ``seed`` model (the report's: the exact curve as joint stiffness K1 +
+  two dead-band tendon springs per joint), ``mujoco.mj_step(m, d)`` in a Python loop, no
+  callback: the reference of every ratio;
 * ``k1_only``  -- the same with the tendon springs zeroed (linear K1 springs only: what the
   tendons cost);
-* ``callback`` -- the same loop with the exact-curve passive-force callback installed
+* ``callback`` -- the ``seed`` model with the exact-curve passive-force callback installed
   (``Arm(spring="callback")``);
-* ``native``   -- ``Arm.step(20)`` once per 1 ms control period (the default mode), per
-  physics step;
-* ``c_loop``   -- ``mj_step(m, d, nstep=20)`` (MuJoCo's own loop), per physics step;
+* ``native``   -- the ``seed`` model through ``Arm.step(20)`` once per 1 ms control period;
+* ``c_loop``   -- the ``seed`` model through ``mj_step(m, d, nstep=20)`` (MuJoCo's own loop);
+* ``full_no_te`` -- the ``full`` model without the transmission error (native damping, the
+  hysteresis elements' forces from the passive-force callback), ``mj_step`` loop;
+* ``full``     -- the ``full`` model (default fidelity: damping, hysteresis, transmission
+  error through the passive-force callback), ``mj_step`` loop inside ``Arm.stepping()``;
+* ``full_c_loop`` -- the ``full`` model through ``Arm.step(20)`` (how the closed loop steps);
 
-and the ratios measured in the same run. Target of the issue: callback / bare < 2.0.
+and the ratios to ``bare`` measured in the same run (per run, then the median). Targets:
+callback / bare < 2.0, full / bare < 2.0.
 
-Run: ``/work/venv/bin/python scripts/bench_model.py [--repeats 7] [--steps 4000]``
+Run: ``python scripts/bench_model.py [--repeats 7] [--steps 4000]``
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import mujoco
@@ -48,53 +55,57 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--steps", type=int, default=4000, help="physics steps per timed run")
     args = ap.parse_args()
-    robot = load_robot()
+    full_robot = load_robot()
+    robot = dataclasses.replace(full_robot, fidelity="seed")
+    no_te = dataclasses.replace(full_robot, hd_effects=dataclasses.replace(
+        full_robot.hd_effects, transmission_error=False))
     rng = np.random.default_rng(0)
     n = args.steps - args.steps % 20
     native = Arm(build_model(robot), robot, "native")
     callback = Arm(build_model(robot), robot, "callback")
     k1 = Arm(build_model(robot), robot, "native")
     k1.model.tendon_stiffness[:] = 0.0
-    res = {k: [] for k in ("bare", "k1_only", "callback", "native", "c_loop")}
+    full_no_te = Arm(build_model(no_te), no_te)
+    full = Arm(build_model(full_robot), full_robot)
+    full2 = Arm(build_model(full_robot), full_robot)
 
-    def bare_loop():
-        m, d = native.model, native.data
-        for _ in range(n):
-            mujoco.mj_step(m, d)
-
-    def k1_loop():
-        m, d = k1.model, k1.data
-        for _ in range(n):
-            mujoco.mj_step(m, d)
-
-    def cb_loop():
-        m, d = callback.model, callback.data
-        with callback.stepping():
-            for _ in range(n):
-                mujoco.mj_step(m, d)
+    def py_loop(arm):
+        def run():
+            m, d = arm.model, arm.data
+            with arm.stepping():
+                for _ in range(n):
+                    mujoco.mj_step(m, d)
+        return run
 
     def native_loop():
         for _ in range(n // 20):
             native.step(20)
 
+    def full_c_loop():
+        for _ in range(n // 20):
+            full2.step(20)
+
     def c_loop():
         mujoco.mj_step(native.model, native.data, nstep=n)
 
+    cases = (("bare", native, py_loop(native)), ("k1_only", k1, py_loop(k1)),
+             ("callback", callback, py_loop(callback)), ("native", native, native_loop),
+             ("c_loop", native, c_loop), ("full_no_te", full_no_te, py_loop(full_no_te)),
+             ("full", full, py_loop(full)), ("full_c_loop", full2, full_c_loop))
+    res = {k: [] for k, _, _ in cases}
     for _ in range(args.repeats):
-        for key, arm, fn in (("bare", native, bare_loop), ("k1_only", k1, k1_loop),
-                             ("callback", callback, cb_loop),
-                             ("native", native, native_loop), ("c_loop", native, c_loop)):
+        for key, arm, fn in cases:
             _excite(arm, rng)
             res[key].append(_time_loop(fn, n))
     med = {k: float(np.median(v)) for k, v in res.items()}
     ratios = {k: float(np.median(np.array(res[k]) / np.array(res["bare"]))) for k in res}
-    print(f"full flexible model, {n} steps per run, {args.repeats} runs, "
+    print(f"flexible model, {n} steps per run, {args.repeats} runs, "
           f"timestep {robot.physics.timestep * 1e6:g} us {robot.physics.integrator}")
     for k in res:
-        print(f"  {k:9s} median {med[k] * 1e6:7.2f} us/step   ratio to bare {ratios[k]:.2f}")
-    verdict = "meets" if ratios["callback"] < 2.0 else "misses"
-    print(f"callback/bare = {ratios['callback']:.2f} ({verdict} the issue's target < 2.0); "
-          f"native Arm.step(20)/bare = {ratios['native']:.2f}")
+        print(f"  {k:12s} median {med[k] * 1e6:7.2f} us/step   ratio to bare {ratios[k]:.2f}")
+    for key in ("callback", "full"):
+        verdict = "meets" if ratios[key] < 2.0 else "misses"
+        print(f"{key}/bare = {ratios[key]:.2f} ({verdict} the target < 2.0)")
 
 
 if __name__ == "__main__":

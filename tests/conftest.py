@@ -35,9 +35,11 @@ def robot() -> RobotConfig:
 
 def robot_variant(robot: RobotConfig, *, viscous: bool = True, coulomb: bool = True,
                   gravity: bool = True, timestep: float | None = None,
-                  integrator: str | None = None) -> RobotConfig:
+                  integrator: str | None = None, fidelity: str | None = None,
+                  **effects: bool) -> RobotConfig:
     """``robot`` with friction terms and/or gravity switched off (or another timestep [s] /
-    integrator)."""
+    integrator, another ``fidelity``, flexspline effects forced on / off by name:
+    ``damping=``, ``hysteresis=``, ``transmission_error=``)."""
     f = robot.friction
     fr = dataclasses.replace(
         f, wg_viscous=f.wg_viscous if viscous else 0.0,
@@ -49,7 +51,15 @@ def robot_variant(robot: RobotConfig, *, viscous: bool = True, coulomb: bool = T
                              gravity=robot.physics.gravity if gravity else (0.0, 0.0, 0.0),
                              timestep=timestep or robot.physics.timestep,
                              integrator=integrator or robot.physics.integrator)
-    return dataclasses.replace(robot, friction=fr, physics=ph)
+    fx = dataclasses.replace(robot.hd_effects, **effects)
+    return dataclasses.replace(robot, friction=fr, physics=ph, hd_effects=fx,
+                               fidelity=fidelity or robot.fidelity)
+
+
+@pytest.fixture(scope="session")
+def seed_robot(robot) -> RobotConfig:
+    """configs/ur5.yaml with ``fidelity: seed`` (the report's lossless gear)."""
+    return dataclasses.replace(robot, fidelity="seed")
 
 
 @pytest.fixture(scope="session")

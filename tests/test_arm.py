@@ -15,8 +15,8 @@ from ur5_hd.model import build_drive_rig, build_model
 N = 100.0
 
 
-def test_set_state_round_trip(robot):
-    arm = make_arm(robot)
+def test_set_state_round_trip(seed_robot):
+    arm = make_arm(seed_robot)
     rng = np.random.default_rng(4)
     q, s = rng.uniform(-3, 3, 6), rng.uniform(-2e-3, 2e-3, 6)
     dq, dq_w = rng.uniform(-1, 1, 6), rng.uniform(-100, 100, 6)
@@ -35,8 +35,9 @@ def test_set_state_round_trip(robot):
 
 def test_motor_torque_is_multiplied_by_the_gear(robot, variant):
     """From rest with zero torsion, gravity and friction off: the rotor accelerates at
-    N tau_w / (N^2 Jin) at the first instant (the spring is still relaxed)."""
-    r = variant(robot, viscous=False, coulomb=False, gravity=False)
+    N tau_w / (N^2 Jin) at the first instant (the spring is still relaxed; seed fidelity:
+    no transmission error winds it)."""
+    r = variant(robot, viscous=False, coulomb=False, gravity=False, fidelity="seed")
     arm = make_arm(r)
     arm.set_state(r.home)
     tau = np.array([0.01, -0.02, 0.03, -0.004, 0.005, -0.006])
@@ -109,7 +110,7 @@ def test_energy_has_no_secular_drift_without_friction(robot, variant):
     """Gravity and friction off, torsions through all three regions, 2 s: the mean energy
     over the last 0.1 s equals that over the first 0.1 s within 0.1 % (the raw energy
     oscillates by ~0.5 % at the wrist-3 frequency: symplectic Euler's bounded error)."""
-    r = variant(robot, viscous=False, coulomb=False, gravity=False)
+    r = variant(robot, viscous=False, coulomb=False, gravity=False, fidelity="seed")
     arm = _excited(r, np.random.default_rng(1))
     E, Et = _energy_run(arm, 2.0)
     w = int(0.1 / arm.model.opt.timestep)
@@ -128,7 +129,7 @@ def test_viscous_friction_dissipates_energy_monotonically(robot, variant):
     """Viscous friction on (Coulomb and gravity off): the symplectic-Euler invariant E~
     decreases at every single step; the raw energy E is only monotone on average (it
     oscillates within a step), so its 10 ms window means are checked."""
-    r = variant(robot, coulomb=False, gravity=False)
+    r = variant(robot, coulomb=False, gravity=False, fidelity="seed")
     arm = _excited(r, np.random.default_rng(1))
     E, Et = _energy_run(arm, 0.5)
     assert np.all(np.diff(Et) < 0)
@@ -147,8 +148,11 @@ def _torque_program(k: int) -> np.ndarray:
     return amp * np.sin(2 * np.pi * 5 * k * 1e-3 + np.arange(6))
 
 
-def test_native_spring_equals_the_callback(robot, variant):
-    r = variant(robot, gravity=False)
+@pytest.mark.parametrize("fidelity", ["seed", "full"])
+def test_native_spring_equals_the_callback(robot, variant, fidelity):
+    """Both spring modes give the same motion (with ``full``: with the damping, the
+    hysteresis elements and the transmission error, which both modes share)."""
+    r = variant(robot, gravity=False, fidelity=fidelity)
     native, callback = make_arm(r, "native"), make_arm(r, "callback")
     assert mujoco.get_mjcb_passive() is None
     # start wound into K3 (the wrists' links are too light for the motor torque alone to
@@ -164,14 +168,16 @@ def test_native_spring_equals_the_callback(robot, variant):
             arm.step(20)
         visited[np.arange(6), native.regions] = True
         np.testing.assert_allclose(native.data.qpos, callback.data.qpos, rtol=0, atol=1e-12)
-    assert visited.all(), visited  # every joint went through all three regions
+    # every joint went through all three regions (with full, joint 6's flexspline damping,
+    # zeta 12 % at 1.1 kHz, settles the start's K3 torsion within the first period)
+    assert visited[: 6 if fidelity == "seed" else 5].all(), visited
     np.testing.assert_allclose(native.data.qvel, callback.data.qvel, rtol=0, atol=1e-8)
     assert mujoco.get_mjcb_passive() is None  # step() removed its callback
 
 
 def test_callback_mode_needs_its_callback(robot, variant):
     """Sanity of the reference: without the callback the callback-mode arm has no spring."""
-    r = variant(robot, gravity=False)
+    r = variant(robot, gravity=False, fidelity="seed")
     arm = make_arm(r, "callback")
     s = np.array([c.phi2 for c in arm.curves]) * 2
     arm.set_state(r.home, torsion=s)
@@ -185,8 +191,9 @@ def test_callback_mode_needs_its_callback(robot, variant):
 def test_full_arm_below_breakaway_stays_exactly_at_rest(robot, variant):
     """Six coupled frictionloss constraints (gravity off): motor torques below each joint's
     breakaway (|tau_w| < 0.011 Nm motor side) leave the whole arm at rest for 0.5 s; 20 %
-    above breakaway on one joint, that joint moves."""
-    r = variant(robot, gravity=False)
+    above breakaway on one joint, that joint moves (seed fidelity: the transmission error
+    would wind the springs at rest)."""
+    r = variant(robot, gravity=False, fidelity="seed")
     arm = make_arm(r)
     rng = np.random.default_rng(0)
     tau = rng.uniform(-0.0105, 0.0105, 6)
@@ -203,7 +210,7 @@ def test_full_arm_below_breakaway_stays_exactly_at_rest(robot, variant):
 
 
 def test_nested_callback_arms_keep_each_others_callback(robot, variant):
-    r = variant(robot, gravity=False)
+    r = variant(robot, gravity=False, fidelity="seed")
     a, b = make_arm(r, "callback"), make_arm(r, "callback")
     s = np.array([c.phi2 for c in a.curves]) * 2
     with a.stepping():

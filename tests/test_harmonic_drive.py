@@ -154,7 +154,7 @@ def test_two_mass_free_oscillation(robot, variant, measure, joint, J):
     """Free oscillation of one drive with load inertia J (friction off, K1 region) at
     sqrt(K1 (1/J + 1/(N^2 Jin))) / 2 pi."""
     T1, T2, K1, K2, K3, Jin, _, _ = DATASHEET[GEAR_OF_JOINT[joint]]
-    r = variant(robot, viscous=False, coulomb=False, gravity=False)
+    r = variant(robot, viscous=False, coulomb=False, gravity=False, fidelity="seed")
     arm = Arm(build_drive_rig(r, joint, J), r)
     f_expected = np.sqrt(K1 * (1 / J + 1 / (N**2 * Jin))) / (2 * np.pi)
     dt = arm.model.opt.timestep
@@ -180,8 +180,9 @@ def test_static_torsion_follows_the_datasheet_curve(robot, variant, joint):
     J = 0.05
     J_eff = J * N**2 * Jin / (J + N**2 * Jin)
     # friction off: no net external torque, so the rigid mode stays at rest exactly and only
-    # the rig's torsion damper (critical in K1) dissipates the elastic transient
-    r = variant(robot, viscous=False, coulomb=False, gravity=False)
+    # the rig's torsion damper (critical in K1) dissipates the elastic transient (seed: the
+    # lossless curve; the hysteresis loop is tested in test_flexspline_effects.py)
+    r = variant(robot, viscous=False, coulomb=False, gravity=False, fidelity="seed")
     arm = Arm(build_drive_rig(r, joint, J, spring_damping=2 * np.sqrt(K1 * J_eff)), r)
     load = mujoco.mj_name2id(arm.model, mujoco.mjtObj.mjOBJ_BODY, "load")
     for T in (0.5 * T1, 0.5 * (T1 + T2), 1.6 * T2):

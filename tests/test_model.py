@@ -131,11 +131,11 @@ def test_rotors_add_inertia_but_no_mass(robot):
     assert m.body_mass.sum() == pytest.approx(sum(MASS), abs=1e-9)
 
 
-def test_native_spring_force_is_the_seed_curve(robot):
+def test_native_spring_force_is_the_seed_curve(seed_robot):
     """qfrc_passive on each torsion coordinate is -T(s) of the seed's curve in all regions."""
     from test_harmonic_drive import DATASHEET, GEAR_OF_JOINT, typed_torque
 
-    arm = make_arm(robot)
+    arm = make_arm(seed_robot)
     m, d = arm.model, arm.data
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_GRAVITY
     for frac in (0.3, 0.99, 1.01, 2.0, 2.7, 5.0):
@@ -195,7 +195,9 @@ def test_committed_xml_is_what_the_builder_makes(robot):
 def test_committed_xml_loads_and_steps(robot):
     m_xml = mujoco.MjModel.from_xml_path(str(REPO_MODEL))
     m_py = build_model(robot)
+    # 12 dead-band tendons of the K2/K3 pieces; 6 slip hinges (the hysteresis state)
     assert (m_xml.nq, m_xml.nv, m_xml.nu, m_xml.ntendon) == (m_py.nq, m_py.nv, m_py.nu, 12)
+    assert m_xml.nv == 18
     arms = [Arm(m_xml, robot), Arm(m_py, robot)]
     for arm in arms:
         mujoco.mj_resetDataKeyframe(arm.model, arm.data, 0)
@@ -232,8 +234,9 @@ def test_wrist3_mode_is_the_two_mass_estimate(robot):
 def test_each_mode_oscillates_at_its_eigenfrequency(robot, variant, measure):
     """Start the linearised arm (gravity and friction off) in each mode shape of
     ur5_hd.modal: the simulated free response oscillates at that mode's frequency (mapped
-    through the symplectic Euler step, (2/h) asin(w h / 2))."""
-    r = variant(robot, viscous=False, coulomb=False, gravity=False)
+    through the symplectic Euler step, (2/h) asin(w h / 2)); seed fidelity: the modes of
+    the K1 springs."""
+    r = variant(robot, viscous=False, coulomb=False, gravity=False, fidelity="seed")
     arm = make_arm(r)
     em = elastic_modes(arm, r.home)
     dt = arm.model.opt.timestep
@@ -256,8 +259,9 @@ def test_each_mode_oscillates_at_its_eigenfrequency(robot, variant, measure):
 
 
 def test_free_response_spectrum_shows_the_wrist3_mode(robot, variant, measure):
-    """A torsion on joint 6 alone rings at the modal wrist-3 frequency (FFT of 0.2 s)."""
-    r = variant(robot, viscous=False, coulomb=False, gravity=False)
+    """A torsion on joint 6 alone rings at the modal wrist-3 frequency (FFT of 0.2 s; seed
+    fidelity)."""
+    r = variant(robot, viscous=False, coulomb=False, gravity=False, fidelity="seed")
     arm = make_arm(r)
     f6 = modes(arm, r.home).frequencies[-1]
     arm.set_state(r.home, torsion=[0, 0, 0, 0, 0, 1e-4])

@@ -6,8 +6,11 @@ converts to the report's variables:
 
 * link angle      ``q_i   = theta_i - s_i``          [rad]
 * motor angle     ``q_w,i = N theta_i``              [rad] (motor side)
-* torsion         ``s_i   = q_w,i / N - q_i``        [rad]
-* spring torque   ``T(s_i)``, the flexspline torque on link i [Nm]
+* torsion         ``s_i   = q_w,i / N - q_i``        [rad] (MuJoCo's ``spring{i}``)
+* true torsion    ``x_i = s_i + e(q_w,i)``            [rad] (with the transmission error e;
+  x = s when it is off)
+* spring torque   ``T(x_i) + h_i``, the flexspline torque on link i [Nm] (curve plus
+  the hysteresis element's h = k (x - z), z the slider angle ``slip{i}``; h = 0 when off)
 
 Spring modes (see :mod:`ur5_hd.model`):
 
@@ -18,11 +21,20 @@ Spring modes (see :mod:`ur5_hd.model`):
   T(s) is added to ``qfrc_passive`` by a Python passive-force callback on every physics step
   (the design card's realisation; :meth:`Arm.step` installs it, or use :meth:`Arm.stepping`
   around your own ``mj_step`` calls). It is the reference the native mode is tested against.
+
+With the transmission error on (``robot.effects.transmission_error``, fidelity ``full``) the
+passive-force callback is needed in both modes: it moves the native spring and hysteresis
+forces from s to the true torsion x = s + e(q_w) and adds the rotor's share
+``-(T(x) + h) N e'(q_w)`` on ``motor{i}``, i.e. the forces of the potential
+``E(x) + k (x - z)^2 / 2`` (:meth:`Arm.spring_energy`). It reads everything from the
+``mjData`` it is called with (``mjd_transitionFD``'s copies included), in pure-Python floats
+(faster than numpy on six joints).
 """
 
 from __future__ import annotations
 
 import contextlib
+import math
 from typing import Literal, NamedTuple
 
 import mujoco
@@ -50,14 +62,17 @@ class Arm:
     """A flexible UR5 model with its data and the report's state variables.
 
     Works on any model made of the arm's drive joints (``motor{i}``/``spring{i}`` with the
-    ``spring{i}_k2``/``_k3`` tendons): the full arm of :func:`ur5_hd.model.build_model` (six
-    joints) or a one-drive rig of :func:`ur5_hd.model.build_drive_rig`; :attr:`joints` lists
-    the 0-based arm joints present and every per-joint array has that length."""
+    ``spring{i}_k2``/``_k3`` tendons, and ``slip{i}`` with hysteresis): the full arm of
+    :func:`ur5_hd.model.build_model` (six joints) or a one-drive rig of
+    :func:`ur5_hd.model.build_drive_rig`; :attr:`joints` lists the 0-based arm joints present
+    and every per-joint array has that length. The model must have been built with
+    ``robot``'s flexspline effects (``robot.effects``)."""
 
     def __init__(self, model: mujoco.MjModel, robot: RobotConfig, spring: SpringMode = "native",
                  data: mujoco.MjData | None = None):
+        from ur5_hd.errors import ConfigError, ModelError
+
         if spring not in ("native", "callback"):
-            from ur5_hd.errors import ConfigError
             raise ConfigError("spring", spring, "'native' or 'callback'")
         self.model, self.robot, self.spring_mode = model, robot, spring
         self.data = data if data is not None else mujoco.MjData(model)
@@ -67,14 +82,12 @@ class Arm:
         #: for a drive rig of :func:`ur5_hd.model.build_drive_rig`).
         self.joints = np.array([i for i in range(N_JOINTS) if name(J, f"motor{i + 1}") >= 0])
         if self.joints.size == 0:
-            from ur5_hd.errors import ModelError
             raise ModelError("the model has no motor{i}/spring{i} joints: is it the flexible model?")
         self.n = int(self.joints.size)
         self.drives = tuple(drives(robot)[i] for i in self.joints)
         self.motor_joint = np.array([name(J, f"motor{i + 1}") for i in self.joints])
         self.spring_joint = np.array([name(J, f"spring{i + 1}") for i in self.joints])
         if (self.spring_joint < 0).any():
-            from ur5_hd.errors import ModelError
             raise ModelError("the model has motor{i} joints without their spring{i} joints")
         self.motor_qpos = model.jnt_qposadr[self.motor_joint]
         self.spring_qpos = model.jnt_qposadr[self.spring_joint]
@@ -85,22 +98,31 @@ class Arm:
         self.flange_site = name(mujoco.mjtObj.mjOBJ_SITE, "flange")
         self.ratio = np.array([dr.ratio for dr in self.drives])
         self.curves = [dr.curve for dr in self.drives]
-        c = self.curves
-        self._rows = np.arange(self.n)
-        self._K = np.array([[x.K1, x.K2, x.K3] for x in c])
-        self._b = np.array([[0.0, x.b2, x.b3] for x in c])
-        self._phi = np.array([[x.phi1, x.phi2] for x in c])
         T = mujoco.mjtObj.mjOBJ_TENDON
         self.spring_tendons = np.array([[name(T, f"spring{i + 1}_k2"), name(T, f"spring{i + 1}_k3")]
                                         for i in self.joints])
         if (self.spring_tendons < 0).any():
-            from ur5_hd.errors import ModelError
             raise ModelError("the model has no spring{i}_k2/_k3 tendons (the K2/K3 pieces of the "
                              "stiffness curve): rebuild it with ur5_hd.model (`ur5-hd model`)")
-        # Scalar tables and strided views for the callback (pure-Python floats beat numpy
-        # on six numbers; the views avoid a copy of qpos/qfrc_passive per step).
-        self._cb_tables = [(x.K1, x.K2 - x.K1, x.K3 - x.K2, x.phi1, x.phi2) for x in c]
-        self._views = self._strided_views()
+        #: the flexspline effects this arm simulates (from ``robot``; checked against the model)
+        self.effects = robot.effects
+        slip = np.array([name(J, f"slip{i + 1}") for i in self.joints])
+        if (slip >= 0).any() != self.effects.hysteresis or \
+                (self.effects.hysteresis and (slip < 0).any()):
+            raise ModelError(
+                f"the model {'has' if (slip >= 0).any() else 'lacks'} the hysteresis elements "
+                f"slip{{i}} but the robot config has hysteresis "
+                f"{'on' if self.effects.hysteresis else 'off'}: build the model from the same "
+                "robot config (robot.fidelity / robot.hd_effects)")
+        self.slip_joint = slip if self.effects.hysteresis else None
+        self.slip_qpos = model.jnt_qposadr[slip] if self.effects.hysteresis else None
+        self.slip_dof = model.jnt_dofadr[slip] if self.effects.hysteresis else None
+        self.hysteresis_elements = [dr.hysteresis for dr in self.drives]
+        self.transmission_errors = [dr.transmission_error for dr in self.drives]
+        self._needs_callback = (spring == "callback" or self.effects.transmission_error
+                                or self.effects.hysteresis)
+        self._cb_joints = self._callback_tables()
+        self._qpos_view, self._qfrc_view = self.data.qpos, self.data.qfrc_passive
         self._callback_installed = False
         if spring == "callback":
             model.jnt_stiffness[self.spring_joint] = 0.0
@@ -132,25 +154,66 @@ class Arm:
 
     @property
     def torsion(self) -> np.ndarray:
-        """Flexspline torsions s = q_w/N - q [rad]."""
+        """Torsions s = q_w/N - q [rad] (MuJoCo's ``spring{i}`` coordinates)."""
         return self.data.qpos[self.spring_qpos].copy()
 
     @property
+    def transmission_error(self) -> np.ndarray:
+        """Transmission errors e(q_w) [rad, output side] (zero when off)."""
+        if not self.effects.transmission_error:
+            return np.zeros(self.n)
+        q_w = self.q_w
+        return np.array([te.error(x) for te, x in zip(self.transmission_errors, q_w)])
+
+    @property
+    def transmission_error_slope(self) -> np.ndarray:
+        """de/dq_w [1] at the current motor angles (zero when off)."""
+        if not self.effects.transmission_error:
+            return np.zeros(self.n)
+        q_w = self.q_w
+        return np.array([te.slope(x) for te, x in zip(self.transmission_errors, q_w)])
+
+    @property
+    def true_torsion(self) -> np.ndarray:
+        """Flexspline torsions x = s + e(q_w) [rad]: the gear output angle q_w/N + e minus
+        the link angle; the spring and the hysteresis act on it."""
+        return self.torsion + self.transmission_error
+
+    @property
+    def slip_angle(self) -> np.ndarray:
+        """Hysteresis state: the slider angles z [rad] of the Maxwell-slip elements (equal
+        to the true torsion, h = 0, when hysteresis is off)."""
+        if not self.effects.hysteresis:
+            return self.true_torsion
+        return self.data.qpos[self.slip_qpos].copy()
+
+    @property
+    def hysteresis_torque(self) -> np.ndarray:
+        """Hysteresis element torques on the links h = k (x - z) [Nm], |h| <= F."""
+        if not self.effects.hysteresis:
+            return np.zeros(self.n)
+        k = np.array([el.stiffness for el in self.hysteresis_elements])
+        return k * (self.true_torsion - self.slip_angle)
+
+    @property
     def spring_torque(self) -> np.ndarray:
-        """Flexspline torques on the links T(s) [Nm] (exact curve)."""
-        return self.spring_torque_of(self.torsion)
+        """Flexspline torques on the links T(x) + h [Nm] (exact curve at the true torsion,
+        plus the hysteresis element; T(s) with fidelity ``seed``)."""
+        return self.spring_torque_of(self.true_torsion) + self.hysteresis_torque
 
     def spring_torque_of(self, s: np.ndarray) -> np.ndarray:
-        """Vectorised T(s) [Nm] for the six joints' curves."""
-        a = np.abs(s)
-        reg = (a > self._phi[:, 0]).astype(int) + (a > self._phi[:, 1])
-        rows = self._rows
-        return self._K[rows, reg] * s - np.sign(s) * self._b[rows, reg]
+        """The six joints' stiffness curves T(s) [Nm] at torsions ``s`` [rad] (last axis:
+        joints)."""
+        s = np.asarray(s, dtype=float)
+        if s.ndim == 1:
+            return np.array([c.torque_scalar(x) for c, x in zip(self.curves, s.tolist())])
+        return np.stack([c.torque(s[..., i]) for i, c in enumerate(self.curves)], axis=-1)
 
-    def set_state(self, q, torsion=None, dq=None, dq_w=None) -> None:
+    def set_state(self, q, torsion=None, dq=None, dq_w=None, slip=None) -> None:
         """Set link angles q [rad], torsions s [rad] (default 0) and velocities [rad/s]
-        (link velocity dq, motor speed dq_w; default: zero, or dq_w = N dq), then run
-        ``mj_forward``."""
+        (link velocity dq, motor speed dq_w; default: zero, or dq_w = N dq), and, with
+        hysteresis, the slider angles ``slip`` z [rad] (default: the true torsion, a relaxed
+        element, h = 0; sliders at rest), then run ``mj_forward``."""
         d = self.data
         q = np.asarray(q, dtype=float)
         s = np.zeros(self.n) if torsion is None else np.asarray(torsion, dtype=float)
@@ -160,6 +223,13 @@ class Arm:
         dth = dq if dq_w is None else np.asarray(dq_w, dtype=float) / self.ratio
         d.qvel[self.motor_dof] = dth
         d.qvel[self.spring_dof] = dth - dq
+        if self.effects.hysteresis:
+            d.qpos[self.slip_qpos] = self.true_torsion if slip is None else np.asarray(slip, float)
+            d.qvel[self.slip_dof] = 0.0
+        elif slip is not None:
+            from ur5_hd.errors import ModelError
+            raise ModelError("set_state(slip=...) needs the hysteresis elements "
+                             "(robot.hd_effects.hysteresis)")
         with self.stepping():
             mujoco.mj_forward(self.model, d)
 
@@ -185,55 +255,118 @@ class Arm:
     # ---- spring ------------------------------------------------------------------------
     @property
     def regions(self) -> np.ndarray:
-        """Region of each joint's stiffness curve at the current torsion: 0 (K1), 1 (K2),
-        2 (K3)."""
-        a = np.abs(self.data.qpos[self.spring_qpos])
-        return (a > self._phi[:, 0]).astype(int) + (a > self._phi[:, 1])
+        """Region of each joint's stiffness curve at the current true torsion: 0 (K1),
+        1 (K2), 2 (K3)."""
+        x = self.true_torsion
+        return np.array([int(c.region(xi)) for c, xi in zip(self.curves, x)])
 
-    def _strided_views(self):
-        """(qpos view of the torsions, qfrc_passive view of their dofs) of ``self.data`` if
-        the addresses are evenly spaced (they are in the built models), else None."""
-        adr_q, adr_v = self.spring_qpos, self.spring_dof
-        if not np.array_equal(adr_q, adr_v):
-            return None
-        step = int(adr_q[1] - adr_q[0]) if adr_q.size > 1 else 1
-        if step <= 0 or not np.array_equal(adr_q, adr_q[0] + step * np.arange(adr_q.size)):
-            return None
-        sl = slice(int(adr_q[0]), int(adr_q[-1]) + 1, step)
-        return self.data.qpos[sl], self.data.qfrc_passive[sl]
+    def _callback_tables(self) -> list[tuple]:
+        """Per joint, what the passive-force callback needs as plain Python numbers:
+        qpos addresses of theta, s, z and dof addresses of theta, s, z (z: -1 without
+        hysteresis); the curve's K1 [Nm/rad], phi1 [rad] and scalar torque; whether the
+        native curve is on; k [Nm/rad], F [Nm]; the transmission error's a2, a1 [rad], 2N and
+        2N a2."""
+        out = []
+        hyst = self.effects.hysteresis
+        te_on = self.effects.transmission_error
+        for j, dr in enumerate(self.drives):
+            te = self.transmission_errors[j]
+            el = self.hysteresis_elements[j]
+            out.append((int(self.motor_qpos[j]), int(self.spring_qpos[j]),
+                        int(self.slip_qpos[j]) if hyst else -1,
+                        int(self.motor_dof[j]), int(self.spring_dof[j]),
+                        int(self.slip_dof[j]) if hyst else -1,
+                        dr.curve.K1, dr.curve.phi1, dr.curve.torque_scalar,
+                        self.spring_mode == "native",
+                        el.stiffness if hyst else 0.0, el.slip_torque if hyst else 0.0,
+                        te.input2 if te_on else 0.0, te.output1 if te_on else 0.0,
+                        2.0 * dr.ratio, 2.0 * dr.ratio * te.input2 if te_on else 0.0))
+        return out
 
     def _passive(self, m, d) -> None:
-        """Passive-force callback body: qfrc_passive -= T(s) on the torsion dofs [Nm]."""
-        if self._views is None or not (d is self.data or d._address == self.data._address):
-            d.qfrc_passive[self.spring_dof] -= self.spring_torque_of(d.qpos[self.spring_qpos])
+        """Passive-force callback body (any ``mjData`` of this model): adds to qfrc_passive
+        [Nm] what the native model lacks, the forces of the potential E(x) + k (x - z)^2 / 2
+        at the true torsion x = s + e(theta) minus the native E(s) (the whole curve in
+        ``"callback"`` mode), and the slider's dead zone h - F sat(h / F):
+
+        * torsion s: -(T(x) - T(s)) - h;   slider z: h - F sat(h / F);
+        * rotor theta: -(T(x) + h) de/dtheta, de/dtheta = N de/dq_w.
+
+        Pure-Python floats on lists (cheaper than numpy on six joints); the default
+        configuration (native curve, hysteresis and transmission error) has its own loop
+        without branches on the configuration."""
+        if d is self.data:
+            qpos, f = self._qpos_view, self._qfrc_view
+        else:
+            qpos, f = d.qpos, d.qfrc_passive
+        q = qpos.tolist()
+        out = f.tolist()
+        fx = self.effects
+        if fx.transmission_error and fx.hysteresis and self.spring_mode == "native":
+            sin, cos = math.sin, math.cos
+            for iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, k1, p1, torque, _, k, F, a2, a1, n2, a2n2 \
+                    in self._cb_joints:
+                s = q[iq_s]
+                th = q[iq_t]
+                x2 = n2 * th  # 2 q_w
+                e = a2 * sin(x2) + a1 * sin(th)
+                x = s + e
+                if -p1 < x < p1 and -p1 < s < p1:  # both on the curve's K1 line
+                    tx = k1 * x
+                    dt = k1 * e
+                else:
+                    tx = torque(x)
+                    dt = tx - torque(s)
+                h = k * (x - q[iq_z])
+                out[iv_s] -= dt + h
+                out[iv_z] += h - F if h > F else (h + F if h < -F else 0.0)
+                out[iv_t] -= (tx + h) * (a2n2 * cos(x2) + a1 * cos(th))
+            f[:] = out
             return
-        sv, fv = self._views
-        out = fv.tolist()
-        for i, (s, (k1, dk2, dk3, p1, p2)) in enumerate(zip(sv.tolist(), self._cb_tables)):
-            t = k1 * s
-            a = -s if s < 0 else s
-            if a > p1:
-                e = dk2 * (a - p1)
-                if a > p2:
-                    e += dk3 * (a - p2)
-                t += e if s > 0 else -e
-            out[i] -= t
-        fv[:] = out
+        sin, cos = math.sin, math.cos
+        for iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, k1, p1, torque, native, k, F, a2, a1, n2, a2n2 \
+                in self._cb_joints:
+            s = q[iq_s]
+            if a2n2 == 0.0:  # no transmission error: x = s
+                x = s
+                tx = 0.0 if native else torque(s)
+                dt = tx
+                de = 0.0
+            else:
+                th = q[iq_t]
+                x2 = n2 * th
+                e = a2 * sin(x2) + a1 * sin(th)
+                de = a2n2 * cos(x2) + a1 * cos(th)
+                x = s + e
+                tx = torque(x)
+                dt = tx - torque(s) if native else tx
+            if iv_z >= 0:
+                h = k * (x - q[iq_z])
+                out[iv_s] -= dt + h
+                out[iv_z] += h - F if h > F else (h + F if h < -F else 0.0)
+                tx += h
+            else:
+                out[iv_s] -= dt
+            if de != 0.0:
+                out[iv_t] -= tx * de
+        f[:] = out
 
     @contextlib.contextmanager
     def stepping(self):
-        """Context in which ``mj_step`` is correct for this arm's spring mode: installs the
-        passive-force callback in ``"callback"`` mode (process-wide in MuJoCo) and removes it
-        afterwards. Nothing to do in ``"native"`` mode."""
-        if self.spring_mode != "callback" or self._callback_installed:
+        """Context in which ``mj_step`` (and ``mj_forward``, ``mjd_transitionFD``) is correct
+        for this arm: installs the passive-force callback when the arm needs one
+        (``"callback"`` mode or the transmission error; process-wide in MuJoCo) and removes
+        it afterwards. Nothing to do otherwise."""
+        if not self._needs_callback or self._callback_installed:
             yield self
             return
-        arm = self
         previous = mujoco.get_mjcb_passive()  # another arm's callback: chain, then restore
 
+        model, passive = self.model, self._passive
+
         def cb(m, d):
-            if m is arm.model or m._address == arm.model._address:
-                arm._passive(m, d)
+            if m is model or m._address == model._address:
+                passive(m, d)
             elif previous is not None:
                 previous(m, d)
 
@@ -246,18 +379,24 @@ class Arm:
             self._callback_installed = False
 
     def step(self, nstep: int = 1) -> None:
-        """Advance ``nstep`` physics steps [timestep each] with the exact spring curve (in
-        ``"callback"`` mode the callback is installed for the call unless already active)."""
-        if self.spring_mode == "callback" and not self._callback_installed:
+        """Advance ``nstep`` physics steps [timestep each] with the exact spring curve and
+        the flexspline effects (the callback is installed for the call when needed and not
+        already active)."""
+        if self._needs_callback and not self._callback_installed:
             with self.stepping():
                 mujoco.mj_step(self.model, self.data, nstep=nstep)
             return
         mujoco.mj_step(self.model, self.data, nstep=nstep)
 
     def spring_energy(self) -> float:
-        """Elastic energy stored in the six flexsplines [J] (exact curve)."""
-        s = self.torsion
-        return float(sum(c.energy(s[i]) for i, c in enumerate(self.curves)))
+        """Elastic energy stored in the six flexsplines [J]: E(x) of the exact curve at the
+        true torsion plus k (x - z)^2 / 2 of the hysteresis elements."""
+        x = self.true_torsion
+        e = sum(float(c.energy(x[i])) for i, c in enumerate(self.curves))
+        if self.effects.hysteresis:
+            k = np.array([el.stiffness for el in self.hysteresis_elements])
+            e += float(0.5 * k @ (x - self.slip_angle) ** 2)
+        return e
 
 
 def make_arm(robot: RobotConfig | None = None, spring: SpringMode = "native",

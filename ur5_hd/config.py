@@ -297,15 +297,32 @@ class GearSize:
     average_torque: Annotated[float, Unit("Nm")]
     momentary_peak_torque: Annotated[float, Unit("Nm")]
     max_input_speed_rpm: Annotated[float, Unit("rpm")]
+    # Flexspline losses and kinematic error (robot.fidelity: full; ur5_hd.harmonic_drive):
+    # viscous damping on the torsion rate; the hysteresis loop's width at zero torque after
+    # +-TN (the datasheet's hysteresis loss) and the stiffness of its slip element; the
+    # transmission error's amplitudes at twice the wave-generator angle and once per
+    # output turn.
+    flexspline_damping: Annotated[float, Unit("Nm s/rad")]
+    hysteresis_loss: Annotated[float, Unit("rad")]
+    hysteresis_stiffness: Annotated[float, Unit("Nm/rad")]
+    transmission_error_input2: Annotated[float, Unit("rad")]
+    transmission_error_output1: Annotated[float, Unit("rad")]
     source: str = ""
 
     def __post_init__(self):
         for name in ("ratio", "input_inertia", "T1", "K1", "K2", "K3", "rated_torque",
                      "repeated_peak_torque", "average_torque", "momentary_peak_torque",
-                     "max_input_speed_rpm"):
+                     "max_input_speed_rpm", "hysteresis_stiffness"):
             v.positive(f"{name}.value", getattr(self, name))
         if self.T2 <= self.T1:
             raise ConfigError("T2.value", self.T2, f"a torque > T1 = {self.T1} Nm")
+        for name in ("flexspline_damping", "hysteresis_loss", "transmission_error_input2",
+                     "transmission_error_output1"):
+            v.positive(f"{name}.value", getattr(self, name), strict=False)
+        if self.hysteresis_loss >= 2 * self.T1 / self.K1:
+            raise ConfigError("hysteresis_loss.value", self.hysteresis_loss,
+                              f"a width < 2 T1/K1 = {2 * self.T1 / self.K1:.6g} rad (the "
+                              "slip torque K1 loss/2 must stay below T1)")
 
     @property
     def max_input_speed(self) -> float:
@@ -378,6 +395,9 @@ class Physics:
     friction_solref_timeconst: Annotated[float, Unit("s")]
     friction_solimp_impedance: Annotated[float, Unit("1")]
     rotor_placeholder_mass: Annotated[float, Unit("kg")]
+    # The hysteresis slip element's time constant (numerical: it follows the torsion
+    # quasi-statically, see ur5_hd.model)
+    hysteresis_slip_timeconst: Annotated[float, Unit("s")]
     #: MuJoCo noslip iterations: remove the soft frictionloss constraint's creep at standstill
     noslip_iterations: int = 1
     source: str = ""
@@ -394,9 +414,37 @@ class Physics:
             raise ConfigError("friction_solimp_impedance.value", self.friction_solimp_impedance,
                               "a number in (0, 1)")
         v.positive("rotor_placeholder_mass.value", self.rotor_placeholder_mass)
+        v.positive("hysteresis_slip_timeconst.value", self.hysteresis_slip_timeconst)
         if self.rotor_placeholder_mass > 1e-9:
             raise ConfigError("rotor_placeholder_mass.value", self.rotor_placeholder_mass,
                               "a numerical placeholder <= 1e-9 kg (the rotors add no mass)")
+
+
+Switch = Union[Literal["auto"], bool]
+
+
+class ActiveEffects(typing.NamedTuple):
+    """The flexspline effects a model is built with (``auto`` resolved).
+
+    Attributes:
+        damping: Viscous flexspline damping on the torsion rate.
+        hysteresis: The hysteresis slip element (Maxwell-slip) on the torsion.
+        transmission_error: The spring acts on the torsion plus the transmission error.
+    """
+
+    damping: bool
+    hysteresis: bool
+    transmission_error: bool
+
+
+@dataclass(frozen=True)
+class HDEffects:
+    """Each flexspline effect on its own: ``auto`` follows ``robot.fidelity`` (on with
+    ``full``, off with ``seed``), ``true`` / ``false`` force it."""
+
+    damping: Switch = "auto"
+    hysteresis: Switch = "auto"
+    transmission_error: Switch = "auto"
 
 
 @dataclass(frozen=True)
@@ -412,6 +460,11 @@ class RobotConfig:
     limits: JointLimits
     physics: Physics
     home_deg: Annotated[Vec6, Unit("deg")]
+    # Model fidelity: ``seed`` is the report's lossless gear (K1/K2/K3 and friction only),
+    # ``full`` adds flexspline damping, hysteresis and transmission error; ``hd_effects``
+    # switches each on its own.
+    fidelity: Literal["seed", "full"] = "full"
+    hd_effects: HDEffects = HDEffects()
     name: str = "ur5_hd"
     source: str = ""
 
@@ -429,6 +482,14 @@ class RobotConfig:
     def home(self) -> np.ndarray:
         """Home configuration [rad]."""
         return np.deg2rad(self.home_deg)
+
+    @property
+    def effects(self) -> ActiveEffects:
+        """The flexspline effects in force (``hd_effects`` with ``auto`` = ``fidelity``)."""
+        full = self.fidelity == "full"
+        return ActiveEffects(*(full if getattr(self.hd_effects, f) == "auto"
+                               else bool(getattr(self.hd_effects, f))
+                               for f in ActiveEffects._fields))
 
     def gear(self, joint: int) -> GearSize:
         """Gear data of joint ``joint`` (0-based)."""

@@ -18,6 +18,41 @@ generator, Coulomb ``B_f`` on the flexspline (whose angle is the gear output ``q
 In the MuJoCo model (see :mod:`ur5_hd.model`) the rotor coordinate is the gear-output angle
 ``theta = q_w / N``; all rotor-side quantities are reflected through the gear here:
 inertia ``N^2 Jin``, viscous ``N^2 B_mw``, Coulomb ``N B_mw``, motor torque ``N tau_w``.
+
+Beyond the seed (``robot.fidelity: full``; the seed names hysteresis and soft wind-up in
+section 2.1 but models only the stiffness curve):
+
+* **Flexspline damping**: a viscous torque ``-c ds/dt`` on the torsion rate
+  (:attr:`HarmonicDrive.damping`).
+* **Transmission error** (:class:`TransmissionError`): the gear output angle is
+  ``q_w / N + e(q_w)`` with ``e = a2 sin(2 q_w) + a1 sin(q_w / N)``, the dominant component
+  at twice the wave-generator rotation (the flexspline is deformed into an ellipse, two
+  tooth-engagement zones per turn) plus a once-per-output-turn term (eccentricity), the
+  harmonic shape of Tuttle & Seering (IEEE Trans. Robot. Autom. 12(3), 1996) and Ghorbel,
+  Gandhi & Alpeter (ASME J. Mech. Des. 123(1), 2001). The flexspline's true torsion is
+  ``s + e(q_w)`` and every flexspline torque acts on it: with ``U = E(s + e(N theta))``
+  the generalised forces are ``-T`` on the torsion and ``-T N e'(q_w)`` on the rotor, so the
+  model stays conservative (:meth:`TransmissionError.slope` is ``de/dq_w``).
+* **Hysteresis** (:class:`MaxwellSlip`): one Maxwell-slip (elasto-slip, Iwan) element in
+  parallel with the K1/K2/K3 curve, a spring ``k`` in series with a Coulomb slider ``F``:
+  the flexspline torque is ``T(x) + h`` with ``x = s + e`` the true torsion and
+  ``h = k (x - z)``, ``|h| <= F``, ``z`` the slider angle (a play operator of ``x``). Chosen
+  over Dahl and Bouc-Wen because it is exactly rate-independent and its loops close after
+  the first reversal (no drift of a smooth model's state), the energy it dissipates is
+  ``F |dz|`` (the loop area, to the digit), its loop has closed forms (hysteresis loss
+  ``2F/K1``, the lost motion below), and MuJoCo integrates it natively as a hinge with a
+  frictionloss constraint (the same exact stick / slip as the wave-generator Coulomb
+  friction): no Python on the step, and ``mj_step``, ``mjd_transitionFD`` and reruns see its
+  state in ``qpos``. Generalised Maxwell-slip (several elements) would round the loop's
+  corners at the cost of one constraint each.
+
+Datasheet definitions (Harmonic Drive AG, Table 21; input locked, torque applied at the
+output, quasi-static): the *hysteresis loss* is the torsion-angle width of the loop at zero
+torque after loading to +TN and to -TN; the *lost motion* is the torsion angle between the
+points of the same loop at +4 % TN and -4 % TN (the unloading branch from +TN at +0.04 TN
+minus the unloading branch from -TN at -0.04 TN), i.e. the soft wind-up of the K1 region
+plus the hysteresis. With the slider sliding on both branches there: loss ``= 2F/K1`` and
+lost motion ``= 2 (0.04 TN + F)/K1`` (both in the K1 region, :meth:`HarmonicDrive.lost_motion`).
 """
 
 from __future__ import annotations
@@ -56,6 +91,36 @@ class StiffnessCurve:
     def of(cls, gear: GearSize) -> "StiffnessCurve":
         return cls(gear.K1, gear.K2, gear.K3, gear.T1, gear.T2)
 
+    def __post_init__(self):
+        # (K1, K2 - K1, phi1, K3 - K2, phi2): the scalar form every evaluation uses
+        object.__setattr__(self, "_table", (self.K1, self.K2 - self.K1, self.phi1,
+                                            self.K3 - self.K2, self.phi2))
+
+    @property
+    def dead_bands(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The curve as K1 plus two dead-band springs: ((K2 - K1 [Nm/rad], phi1 [rad]),
+        (K3 - K2, phi2)), each adding ``dk sgn(s) max(|s| - phi, 0)``.
+
+        T(s) = K1 s + sgn(s) [(K2 - K1) max(|s| - phi1, 0) + (K3 - K2) max(|s| - phi2, 0)]
+        is the seed's curve (K2 s - b2 between phi1 and phi2, K3 s - b3 beyond, since
+        b2 = (K2 - K1) phi1 and b3 = (K3 - K2) phi2 + (K2 - K1) phi1). The MuJoCo model
+        realises each dead band as a tendon spring (:mod:`ur5_hd.model`)."""
+        k1, dk2, p1, dk3, p2 = self._table
+        return ((dk2, p1), (dk3, p2))
+
+    def torque_scalar(self, s: float) -> float:
+        """T(s) [Nm] of one torsion s [rad], pure Python (the dead-band form of
+        :attr:`dead_bands`; the one evaluation of the curve, :meth:`torque` maps it)."""
+        k1, dk2, p1, dk3, p2 = self._table
+        t = k1 * s
+        a = -s if s < 0 else s
+        if a > p1:
+            e = dk2 * (a - p1)
+            if a > p2:
+                e += dk3 * (a - p2)
+            t += e if s > 0 else -e
+        return t
+
     @property
     def phi1(self) -> float:
         """First break torsion T1/K1 [rad]."""
@@ -90,9 +155,10 @@ class StiffnessCurve:
         return SpringLine(k, np.sign(s) * offset / k)
 
     def torque(self, s) -> np.ndarray:
-        """Spring torque T(s) [Nm] for torsion s [rad] (odd, continuous)."""
-        k, ref = self.line(s)
-        return k * (np.asarray(s, dtype=float) - ref)
+        """Spring torque T(s) [Nm] for torsion s [rad] (odd, continuous), elementwise
+        :meth:`torque_scalar`."""
+        s = np.asarray(s, dtype=float)
+        return np.asarray(_frompyfunc_torque(self)(s), dtype=float)
 
     def slope(self, s) -> np.ndarray:
         """dT/ds [Nm/rad] (the region's K; the upper value at a break point)."""
@@ -119,6 +185,81 @@ class StiffnessCurve:
         return e1 + e2 + e3
 
 
+def _frompyfunc_torque(curve: StiffnessCurve):
+    return np.frompyfunc(curve.torque_scalar, 1, 1)
+
+
+@dataclass(frozen=True)
+class MaxwellSlip:
+    """Hysteresis element of one flexspline: a spring ``stiffness`` k [Nm/rad] in series with
+    a Coulomb slider ``slip_torque`` F [Nm], in parallel with the stiffness curve.
+
+    State: the slider angle z [rad]; its torque on the link is ``h = k (x - z)`` for the
+    true torsion x [rad], ``|h| <= F``. Quasi-statically z is the play operator of x
+    (:meth:`play`)."""
+
+    stiffness: float
+    slip_torque: float
+
+    @classmethod
+    def of(cls, gear: GearSize) -> "MaxwellSlip":
+        """The element whose loop at zero torque is ``gear.hysteresis_loss`` wide (in the K1
+        region: F = K1 loss / 2)."""
+        return cls(gear.hysteresis_stiffness, 0.5 * gear.K1 * gear.hysteresis_loss)
+
+    @property
+    def play_width(self) -> float:
+        """Half width F/k [rad] of the torsion band in which the slider sticks."""
+        return self.slip_torque / self.stiffness
+
+    def play(self, x, z0: float | None = None) -> np.ndarray:
+        """Slider angles z [rad] along a torsion path x [rad] (quasi-static, time order):
+        z stays while |k (x - z)| <= F, else it is dragged to x -+ F/k. ``z0`` (default
+        x[0], a relaxed element) is the state before the first sample."""
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        w = self.play_width
+        z = np.empty_like(x)
+        zi = float(x[0] if z0 is None else z0)
+        for i, xi in enumerate(x.tolist()):
+            zi = min(max(zi, xi - w), xi + w)
+            z[i] = zi
+        return z
+
+    def torque(self, x, z) -> np.ndarray:
+        """Element torque on the link h = k (x - z) [Nm]."""
+        return self.stiffness * (np.asarray(x, dtype=float) - np.asarray(z, dtype=float))
+
+
+@dataclass(frozen=True)
+class TransmissionError:
+    """Kinematic (transmission) error of one gear, output side [rad]:
+    ``e(q_w) = input2 sin(2 q_w) + output1 sin(q_w / N)`` for the motor angle q_w [rad]."""
+
+    input2: float
+    output1: float
+    ratio: float
+
+    @classmethod
+    def of(cls, gear: GearSize) -> "TransmissionError":
+        return cls(gear.transmission_error_input2, gear.transmission_error_output1, gear.ratio)
+
+    def error(self, q_w) -> np.ndarray:
+        """e(q_w) [rad, output side] for motor angles q_w [rad]."""
+        q_w = np.asarray(q_w, dtype=float)
+        return self.input2 * np.sin(2 * q_w) + self.output1 * np.sin(q_w / self.ratio)
+
+    def slope(self, q_w) -> np.ndarray:
+        """de/dq_w [1] (the rotor feels the flexspline torque times N de/dq_w)."""
+        q_w = np.asarray(q_w, dtype=float)
+        return 2 * self.input2 * np.cos(2 * q_w) + self.output1 / self.ratio * np.cos(q_w / self.ratio)
+
+    def peak_to_peak(self, samples_per_wg_turn: int = 64) -> float:
+        """max - min of e over one output turn (N wave-generator turns) [rad], sampled."""
+        q_w = np.linspace(0, 2 * np.pi * self.ratio, int(samples_per_wg_turn * self.ratio) + 1)
+        e = self.error(q_w)
+        return float(e.max() - e.min())
+
+
 @dataclass(frozen=True)
 class HarmonicDrive:
     """One joint's gear: datasheet, friction, and its reflection to the gear output."""
@@ -134,6 +275,36 @@ class HarmonicDrive:
     @property
     def curve(self) -> StiffnessCurve:
         return StiffnessCurve.of(self.gear)
+
+    @property
+    def damping(self) -> float:
+        """Flexspline viscous damping on the torsion rate c [Nm s/rad]."""
+        return self.gear.flexspline_damping
+
+    @property
+    def hysteresis(self) -> MaxwellSlip:
+        return MaxwellSlip.of(self.gear)
+
+    @property
+    def transmission_error(self) -> TransmissionError:
+        return TransmissionError.of(self.gear)
+
+    def flexspline_torque(self, x, z=None) -> np.ndarray:
+        """Flexspline torque on the link [Nm] at true torsion x = s + e [rad]: the curve
+        T(x), plus the hysteresis element k (x - z) when its slider angle z [rad] is given."""
+        t = self.curve.torque(x)
+        return t if z is None else t + self.hysteresis.torque(x, z)
+
+    def quasi_static_loop(self, x, z0: float | None = None) -> np.ndarray:
+        """Torque [Nm] along a torsion path x [rad] (time order) with the hysteresis element
+        (rate-independent: only the path matters; ``z0`` as in :meth:`MaxwellSlip.play`)."""
+        return self.flexspline_torque(x, self.hysteresis.play(x, z0))
+
+    def lost_motion(self, fraction: float = 0.04) -> float:
+        """Lost motion [rad] on the +-TN loop at +-``fraction`` TN (datasheet definition,
+        module docstring): 2 phi(fraction TN + F) with the slider sliding."""
+        t = fraction * self.gear.rated_torque + self.hysteresis.slip_torque
+        return float(2 * self.curve.torsion(t))
 
     @property
     def rotor_inertia(self) -> float:

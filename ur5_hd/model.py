@@ -35,6 +35,31 @@ constraint is soft, so on its own it creeps at ~(1 - impedance) of the load (3e-
 motor side at half breakaway); ``physics.noslip_iterations`` (one noslip pass) removes the
 creep to round-off (tests/test_harmonic_drive.py measures both).
 
+Flexspline effects beyond the seed (``robot.fidelity: full``, each switchable in
+``robot.hd_effects``; ``seed`` builds exactly the seed's model, nothing of what follows):
+
+* damping: the joint damping c of ``spring{i}`` (viscous on the torsion rate; Euler
+  integrates it implicitly);
+* hysteresis: the state of the Maxwell-slip element of
+  :class:`ur5_hd.harmonic_drive.MaxwellSlip`, the slider angle z, is the hinge ``slip{i}``
+  on its own massless body ``slip{i}`` under the world, so that ``mj_step``,
+  ``mjd_transitionFD`` and reruns integrate and perturb it with the rest of ``qpos``. Its
+  forces come from :class:`ur5_hd.arm.Arm`'s passive-force callback: the element torque
+  h = k (x - z) on the torsion and the dead zone h - F sat(h / F) on the slider. The hinge
+  carries the overdamped pair armature k tau^2/8, damping k tau
+  (``physics.hysteresis_slip_timeconst`` tau): while |h| < F its force is zero and its
+  speed dies out by tau / (tau + 8 dt) per step (exact stick, no creep); sliding, it
+  follows with the lag tau (torque k tau dz/dt) and stays stable at the Euler step. (A
+  native frictionloss + tendon realisation of the same element costs 0.3 bare steps more
+  than this callback term: the constraint solver with six more friction rows.)
+* transmission error: not in the MJCF either (a periodic function of the motor angle has no
+  native form): the same callback moves the spring and the hysteresis element onto the
+  true torsion x = s + e(q_w) and adds the rotor's share -(T(x) + h) N e'(q_w).
+
+The effects other than damping therefore need the callback: :meth:`Arm.step` and
+:meth:`Arm.stepping` install it (models/ur5.xml alone, e.g. in MuJoCo's viewer, is the
+``full`` model without hysteresis torque and transmission error).
+
 The MJCF text (:func:`to_xml`, models/ur5.xml) carries every number with round-trip
 precision (MuJoCo's own writer prints 6 significant digits), so loading the XML gives the
 model built here.
@@ -166,7 +191,9 @@ def build_spec(robot: RobotConfig, *, flexible: bool = True) -> mujoco.MjSpec:
         for i in range(N_JOINTS):
             _add_coulomb_offset(spec, robot, i)
         key = spec.add_key(name="home")
-        key.qpos = np.column_stack([home, np.zeros(N_JOINTS)]).ravel().tolist()
+        # motor/spring pairs along the chain, then the relaxed slip elements (z = s = 0)
+        slips = [0.0] * N_JOINTS if robot.effects.hysteresis else []
+        key.qpos = np.column_stack([home, np.zeros(N_JOINTS)]).ravel().tolist() + slips
         key.ctrl = [0.0] * (2 * N_JOINTS)
     else:
         key = spec.add_key(name="home")
@@ -198,6 +225,8 @@ def _add_drive_defaults(spec: mujoco.MjSpec, robot: RobotConfig, gear_name: str)
     scls.joint.type = mujoco.mjtJoint.mjJNT_HINGE
     scls.joint.stiffness = [drive.gear.K1, 0, 0]
     scls.joint.springref = 0.0
+    if robot.effects.damping:
+        scls.joint.damping = [drive.damping, 0, 0]
 
 
 def _add_drive(spec: mujoco.MjSpec, parent: mujoco.MjsBody, robot: RobotConfig, i: int,
@@ -223,25 +252,43 @@ def _add_drive(spec: mujoco.MjSpec, parent: mujoco.MjsBody, robot: RobotConfig, 
     body = rotor.add_body(name=link_name, pos=list(pos), quat=list(quat))
     body.add_joint(name=f"spring{j}", default=spec.find_default(_class(gname, "spring")),
                    axis=list(-np.asarray(axis)), pos=list(point))
-    curve = drives(robot)[i].curve
-    for tname, dk, phi in _spring_tendons(curve, j):
+    drive = drives(robot)[i]
+    for tname, dk, phi in _spring_tendons(drive.curve, j):
         tendon = spec.add_tendon(name=tname)
         tendon.stiffness = [dk, 0, 0]
         tendon.springlength = [-phi, phi]
         tendon.wrap_joint(f"spring{j}", 1.0)
+    if robot.effects.hysteresis:
+        _add_slip_element(spec, robot, drive, j)
     return body
 
 
 def _spring_tendons(curve, j: int) -> list[tuple[str, float, float]]:
     """The dead-band tendon springs that add the K2 and K3 pieces of ``curve`` to the K1
-    joint stiffness of ``spring{j}``: (name, extra stiffness [Nm/rad], half dead band [rad]).
-
-    T(s) = K1 s + sgn(s) [(K2 - K1) max(|s| - phi1, 0) + (K3 - K2) max(|s| - phi2, 0)]
-    is the seed's curve (K2 s - b2 between phi1 and phi2, K3 s - b3 beyond, since
-    b2 = (K2 - K1) phi1 and b3 = (K3 - K2) phi2 + (K2 - K1) phi1), and a MuJoCo tendon spring
+    joint stiffness of ``spring{j}``: (name, extra stiffness [Nm/rad], half dead band [rad]),
+    from :attr:`ur5_hd.harmonic_drive.StiffnessCurve.dead_bands`. A MuJoCo tendon spring
     with springlength [-phi, phi] is exactly k sgn(s) max(|s| - phi, 0)."""
-    return [(f"spring{j}_k2", curve.K2 - curve.K1, curve.phi1),
-            (f"spring{j}_k3", curve.K3 - curve.K2, curve.phi2)]
+    (dk2, phi1), (dk3, phi2) = curve.dead_bands
+    return [(f"spring{j}_k2", dk2, phi1), (f"spring{j}_k3", dk3, phi2)]
+
+
+def _add_slip_element(spec: mujoco.MjSpec, robot: RobotConfig, drive, j: int) -> None:
+    """Hysteresis state of joint ``j`` (1-based): body and hinge ``slip{j}`` under the world
+    (slider angle z [rad]) with armature k tau^2/8 [kg m^2] and damping k tau [Nm s/rad];
+    its forces come from :class:`ur5_hd.arm.Arm`'s passive-force callback (module
+    docstring)."""
+    ph = robot.physics
+    el = drive.hysteresis
+    tau = ph.hysteresis_slip_timeconst
+    body = spec.worldbody.add_body(name=f"slip{j}")
+    m_ph = ph.rotor_placeholder_mass
+    body.mass = m_ph
+    body.inertia = [m_ph, m_ph, m_ph]
+    body.ipos = [0.0, 0.0, 1e-3]  # off the origin: MuJoCo's XML writer drops a default inertial
+    body.explicitinertial = True
+    joint = body.add_joint(name=f"slip{j}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1])
+    joint.armature = el.stiffness * tau**2 / 8
+    joint.damping = [el.stiffness * tau, 0, 0]
 
 
 def _add_motor_actuator(spec: mujoco.MjSpec, robot: RobotConfig, i: int) -> None:
@@ -274,7 +321,8 @@ def build_drive_rig(robot: RobotConfig, joint: int, load_inertia: float, *,
     so :class:`ur5_hd.arm.Arm` drives it); the rotor axis is the world z axis and the link is
     the body ``load`` whose inertia about that axis is ``load_inertia`` [kg m^2] (centre of
     mass on the axis, no gravity). ``spring_damping`` [Nm s/rad] is an optional viscous
-    damper on the torsion (not part of the arm; used to settle static tests).
+    damper on the torsion added to the gear's own (not part of the arm; used to settle
+    static tests). The rig has the robot's flexspline effects (``robot.effects``).
     """
     from ur5_hd.errors import ModelError
 
@@ -291,7 +339,8 @@ def build_drive_rig(robot: RobotConfig, joint: int, load_inertia: float, *,
     load.ipos = [0, 0, 0]
     load.inertia = [load_inertia] * 3
     load.explicitinertial = True
-    spec.joint(f"spring{joint + 1}").damping = [spring_damping, 0, 0]
+    own = drives(robot)[joint].damping if robot.effects.damping else 0.0
+    spec.joint(f"spring{joint + 1}").damping = [own + spring_damping, 0, 0]
     _add_motor_actuator(spec, robot, joint)
     _add_coulomb_offset(spec, robot, joint)
     return spec.compile()
@@ -325,6 +374,14 @@ def _num(values) -> str:
     return " ".join(repr(float(x)) for x in np.ravel(values))
 
 
+def _set_if_rounded(elem, attr: str, value: float) -> None:
+    """Rewrite the scalar attribute ``attr`` of ``elem`` with ``value`` at round-trip
+    precision where MuJoCo's writer rounded it (exact values keep MuJoCo's text)."""
+    text = elem.get(attr)
+    if text is not None and float(text.split()[0]) != float(value):
+        elem.set(attr, _num(value))
+
+
 def _exact_numbers(xml: str, model: mujoco.MjModel) -> str:
     """MuJoCo's XML writer prints 6 significant digits (home keyframe -1.5708, 2 pi as
     6.28319, phi1 = 4.25532e-4, link 3's rotated principal inertia...). Rewrite the
@@ -356,10 +413,16 @@ def _exact_numbers(xml: str, model: mujoco.MjModel) -> str:
                           ("range", model.jnt_range[j])):
             if attr in joint.attrib:
                 joint.set(attr, _num(val))
+        dof = model.jnt_dofadr[j]
+        for attr, val in (("armature", model.dof_armature[dof]), ("damping", model.dof_damping[dof]),
+                          ("frictionloss", model.dof_frictionloss[dof])):
+            _set_if_rounded(joint, attr, val)
     for tendon in root.iter("fixed"):
         t = mujoco.mj_name2id(model, obj.mjOBJ_TENDON, tendon.get("name", ""))
         if t >= 0 and "springlength" in tendon.attrib:
             tendon.set("springlength", _num(model.tendon_lengthspring[t]))
+        if t >= 0:
+            _set_if_rounded(tendon, "stiffness", model.tendon_stiffness[t])
     for key in root.iter("key"):
         k = mujoco.mj_name2id(model, obj.mjOBJ_KEY, key.get("name", ""))
         if k >= 0 and "qpos" in key.attrib:
