@@ -330,3 +330,28 @@ def test_seed_fidelity_is_the_lossless_model(robot, variant):
     assert full.nv == 18 and full.ntendon == 12
     with pytest.raises(Exception, match="hysteresis"):
         Arm(m, robot)  # a seed model with a full robot config
+
+
+def test_the_callback_serves_a_linearised_copy(robot):
+    """Arm.stepping(copy) applies the flexspline forces to a modified copy of the model too
+    (e.g. the friction-free copy a linearisation uses), and restores the previous callback."""
+    import copy
+
+    arm = make_arm(robot)
+    arm.set_state(robot.home, torsion=np.full(6, 2e-4))
+    mc = copy.deepcopy(arm.model)
+    d = mujoco.MjData(mc)
+    d.qpos[:] = arm.data.qpos
+    with arm.stepping():
+        with arm.stepping(mc):
+            mujoco.mj_forward(mc, d)
+        mujoco.mj_forward(arm.model, arm.data)
+        assert mujoco.get_mjcb_passive() is not None
+    assert mujoco.get_mjcb_passive() is None
+    np.testing.assert_array_equal(d.qfrc_passive, arm.data.qfrc_passive)
+    with_cb = d.qfrc_passive.copy()
+    mujoco.mj_forward(mc, d)  # no callback: the native forces only
+    # the callback's part on the torsions is the transmission error's and the element's
+    np.testing.assert_allclose(with_cb[arm.spring_dof] - d.qfrc_passive[arm.spring_dof],
+                               -(arm.spring_torque - arm.spring_torque_of(arm.torsion)),
+                               rtol=1e-9, atol=1e-12)

@@ -351,32 +351,41 @@ class Arm:
                 out[iv_t] -= tx * de
         f[:] = out
 
+    @property
+    def needs_callback(self) -> bool:
+        """Whether stepping this arm's model needs :meth:`stepping` (``"callback"`` mode,
+        hysteresis or transmission error)."""
+        return self._needs_callback
+
     @contextlib.contextmanager
-    def stepping(self):
+    def stepping(self, *copies: mujoco.MjModel):
         """Context in which ``mj_step`` (and ``mj_forward``, ``mjd_transitionFD``) is correct
         for this arm: installs the passive-force callback when the arm needs one
-        (``"callback"`` mode or the transmission error; process-wide in MuJoCo) and removes
-        it afterwards. Nothing to do otherwise."""
-        if not self._needs_callback or self._callback_installed:
+        (``"callback"`` mode, hysteresis or transmission error; process-wide in MuJoCo) and
+        removes it afterwards. Nothing to do otherwise. ``copies``: other compiled models of
+        the same layout (e.g. a modified copy linearised with ``mjd_transitionFD``) that the
+        callback serves too (with any ``mjData``)."""
+        if not self._needs_callback or (self._callback_installed and not copies):
             yield self
             return
         previous = mujoco.get_mjcb_passive()  # another arm's callback: chain, then restore
-
         model, passive = self.model, self._passive
+        extra = {c._address for c in copies}
 
         def cb(m, d):
-            if m is model or m._address == model._address:
+            if m is model or m._address == model._address or m._address in extra:
                 passive(m, d)
             elif previous is not None:
                 previous(m, d)
 
+        was_installed = self._callback_installed
         mujoco.set_mjcb_passive(cb)
         self._callback_installed = True
         try:
             yield self
         finally:
             mujoco.set_mjcb_passive(previous)
-            self._callback_installed = False
+            self._callback_installed = was_installed
 
     def step(self, nstep: int = 1) -> None:
         """Advance ``nstep`` physics steps [timestep each] with the exact spring curve and
