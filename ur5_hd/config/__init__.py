@@ -21,9 +21,9 @@ Inside the package everything is SI with angles in radians; fields whose name en
 from ur5_hd.config.overrides import apply_overrides, error_source
 from ur5_hd.config.quantities import (FROM_YAML, Mat3, Unit, Vec3, Vec4, Vec6, digest,
                                       read_yaml, section, to_mapping, validate)
-from ur5_hd.config.robot import (CONFIG_DIR, DEFAULT_ROBOT, N_JOINTS, Box, DHTable, Friction,
-                                 GearSize, Integrator, JointLimits, Link, Physics, RobotConfig,
-                                 load_robot)
+from ur5_hd.config.robot import (CONFIG_DIR, DEFAULT_ROBOT, N_JOINTS, ActiveEffects, Box,
+                                 DHTable, Friction, GearSize, HDEffects, Integrator, JointLimits,
+                                 Link, Physics, RobotConfig, load_robot)
 from ur5_hd.config.scenario import (DEFAULT_SCENARIO, ControlConfig, IdentificationConfig,
                                     IKConfig, OutputConfig, Scenario, ScenarioConfig,
                                     SimulationConfig, TrajectoryConfig, is_scenario,
@@ -32,7 +32,8 @@ from ur5_hd.config.scenario import (DEFAULT_SCENARIO, ControlConfig, Identificat
 
 
 __all__ = [
-    "CONFIG_DIR", "DEFAULT_ROBOT", "DEFAULT_SCENARIO", "FROM_YAML", "N_JOINTS", "Box",
+    "CONFIG_DIR", "DEFAULT_ROBOT", "DEFAULT_SCENARIO", "FROM_YAML", "N_JOINTS", "ActiveEffects",
+    "Box", "HDEffects",
     "ControlConfig", "DHTable", "Friction", "GearSize", "IKConfig", "IdentificationConfig",
     "Integrator", "JointLimits", "Link", "Mat3", "OutputConfig", "Physics", "RobotConfig",
     "Scenario", "ScenarioConfig", "SimulationConfig", "TrajectoryConfig", "Unit", "Vec3",

@@ -347,7 +347,9 @@ def compute(traj, drives: tuple[HarmonicDrive, ...], *, mode: FeedforwardMode,
                          "(control.friction_smoothing_speed)")
     fc = (coulomb_compensation(drives, dq_w / N, smoothing_speed) / N if friction
           else np.zeros_like(tau))
-    u = tau * (1 / N + e1) + Bm * dq_w + Jm * ddq_w + fc
+    # tau / N exactly without a transmission error (the report's model, to the last bit)
+    carried = tau / N if np.isscalar(e1) else tau * (1 / N + e1)
+    u = carried + Bm * dq_w + Jm * ddq_w + fc
     if hold == "average":
         u_hold = u.copy()
         u_hold[:-1] = 0.5 * (u[:-1] + u[1:])
