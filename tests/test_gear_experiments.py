@@ -32,7 +32,7 @@ N = 100.0
 @pytest.fixture(scope="module")
 def seed_config():
     """The report's (seed) gear: lossless flexspline, no transmission error."""
-    return load_scenario().config
+    return load_scenario(overrides=["robot.fidelity=seed"]).config
 
 
 @pytest.fixture(scope="module")
@@ -225,6 +225,29 @@ def test_seed_transmission_error_is_nil(seed_transmission, key):
     e = seed_transmission[f"error_{key}"]
     assert p == pytest.approx(e.max() - e.min(), rel=1e-12)
     assert p < 1e-3 * TE_BOUND[key]
+
+
+@pytest.fixture(scope="module")
+def full_config():
+    """The default gear (robot.fidelity: full): damping, hysteresis, transmission error."""
+    return load_scenario(overrides=["robot.fidelity=full"]).config
+
+
+@pytest.mark.parametrize("key", ["hfus20", "hfus14"])
+def test_full_gear_meets_the_datasheet(full_config, key):
+    """The full gear measured as the datasheet measures it: K1/K2/K3 within 2 % of the
+    datasheet, a hysteresis loss (> 0) and a lost motion within their < 1 arcmin, the
+    transmission error's peak-to-peak (> 0) within its < 1 / < 1.5 arcmin."""
+    a = st.identify_stiffness(full_config, use_cache=False) if key == "hfus20" else \
+        st.identify_stiffness(full_config)
+    np.testing.assert_allclose(a[f"K_{key}"], K_DATASHEET[key], rtol=2e-2)
+    h = float(a[f"hysteresis_loss_{key}"])
+    assert 0.0 < h < HYSTERESIS_BOUND
+    lm = float(a[f"lost_motion_{key}"])
+    assert 2 * LOST_MOTION_AT * TN[key] / K_DATASHEET[key][0] < lm < LOST_MOTION_BOUND
+    b = tr.identify_transmission(full_config)
+    p = float(b[f"peak_to_peak_{key}"])
+    assert 0.1 * TE_BOUND[key] < p < TE_BOUND[key]
 
 
 def test_error_map_interpolates_a_periodic_table():

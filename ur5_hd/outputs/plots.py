@@ -529,8 +529,9 @@ def fig_stiffness(arrays: dict, robot, style: Style = Style()) -> Figure:
         ax.set_ylabel("output torque [Nm]")
         ax.legend(fontsize="small", loc="upper left")
         TL = float(arrays[f"lost_motion_torque_{key}"])
-        zone = np.abs(rated.torque) <= 4 * TL
-        az.plot(rated.torsion[zone] / _ARCMIN, rated.torque[zone], lw=1.2, color="tab:green",
+        zone = np.abs(rated.torque) <= 4 * TL                # broken where it leaves the zone
+        az.plot(np.where(zone, rated.torsion, np.nan) / _ARCMIN,
+                np.where(zone, rated.torque, np.nan), lw=1.2, color="tab:green",
                 marker=".", ms=2, label="loop to +-TN, near zero torque")
         for sgn in (1, -1):
             az.axhline(sgn * TL, color="tab:orange", lw=0.8, ls="--",
