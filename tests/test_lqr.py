@@ -16,9 +16,20 @@ from ur5_hd.harmonic_drive import drives
 from ur5_hd.model import build_model
 from ur5_hd.identification.rig import steps_per_period
 
+#: the report's (seed) gear: the per-joint LQR and the coupled check of its lossless
+#: flexspline; the full gear's check is tested at the end of the module
+SEED = ["robot.fidelity=seed"]
+
+
 @pytest.fixture(scope="module")
 def scenario():
-    return load_scenario().config
+    return load_scenario(overrides=SEED).config
+
+
+@pytest.fixture(scope="module")
+def robot(scenario):
+    """The seed robot (this module's tests describe the lossless gear's check)."""
+    return scenario.robot
 
 
 @pytest.fixture(scope="module")
@@ -342,7 +353,7 @@ def test_feedback_false_does_not_trip_the_gate(moving):
     from ur5_hd.control import design as sim
 
     traj = moving[0]
-    sc = load_scenario(overrides=["control.feedback=false", "control.stability_check=error",
+    sc = load_scenario(overrides=SEED + ["control.feedback=false", "control.stability_check=error",
                                   "control.feedforward=inverse_dynamics", "control.check_points=3"])
     J = np.ones(6)
     des = sim.design(sc.config, traj, J, np.zeros_like(traj.q), use_cache=False)
@@ -384,7 +395,7 @@ def test_design_fails_on_an_unstable_stuck_rotor_mode_of_a_damped_gear(moving, m
     from ur5_hd.errors import SimulationError
 
     traj = moving[0]
-    sc = load_scenario(overrides=["control.stability_check=error",
+    sc = load_scenario(overrides=SEED + ["control.stability_check=error",
                                   "control.feedforward=inverse_dynamics",
                                   "control.check_points=4"])
     from ur5_hd import identification as ident
@@ -395,3 +406,77 @@ def test_design_fails_on_an_unstable_stuck_rotor_mode_of_a_damped_gear(moving, m
     monkeypatch.setattr(lqr, "lossless_gear", lambda arm: False)
     with pytest.raises(SimulationError, match="joint 5"):
         sim.design(sc.config, traj, J, np.zeros_like(traj.q))
+
+
+# ---- the full gear (robot.fidelity: full): a gate that sees every mode --------------------
+
+@pytest.fixture(scope="module")
+def full_design(moving, J_design):
+    """The default full-gear scenario's design on the default reference (gravity torques
+    from the rigid model), with the gate on error."""
+    from ur5_hd.control import design as D
+    from ur5_hd.identification import hold_torque_model
+
+    traj = moving[0]
+    sc = load_scenario(overrides=["control.stability_check=error"])
+    tau_g = -hold_torque_model(sc.config.robot, traj.q)
+    return sc.config, D.design(sc.config, traj, J_design, tau_g, use_cache=False)
+
+
+def test_full_gear_every_mode_decays_in_both_friction_states(full_design):
+    """With the flexspline's damping, every mode of the sampled loop decays at every checked
+    pose, rotors sliding and stuck: the modes the controller acts on, the wrist-3 spring
+    mode (now damped, far from |z| = 1) and joint 5's stuck-rotor spring mode (decaying);
+    the gate (stability_check: error) passes with nothing to report."""
+    cfg, des = full_design
+    c = des.coupled
+    assert c.locked[1:, 4].all() and (c.locked_mode_joint[1:] == 5).all()  # t = 0: at rest
+    assert c.max_controlled.max() < 1.0
+    assert c.wrist3.max() < 0.9                      # damped: ~12 % at 1.1 kHz
+    assert np.nanmax(c.locked_mode) < 1.0 and c.locked_growth < 0.0
+    assert des.gate.problems == [] and des.gate.warnings == []
+    assert not lqr.lossless_gear(Arm(build_model(cfg.robot), cfg.robot))
+
+
+def test_a_stuck_hysteresis_slider_is_a_memory_state(full_design, nsub):
+    """At a pose where the reference holds a hysteresis slider stuck, the linearised plant
+    has an eigenvalue 1 (to 1e-9) whose eigenvector is that slider's angle: no force acts on
+    it below the slip torque. The check leaves it out (kept_states) and then every mode of
+    the plant is off |z| = 1."""
+    from ur5_hd.control import design as D
+
+    cfg, des = full_design
+    ff = des.feedforward
+    arm = Arm(build_model(cfg.robot), cfg.robot)
+    k = 2500
+    _, stuck = D.reference_sliders(arm, ff, [k])
+    assert stuck[0].any()
+    arm.set_state(ff.q_des[k], ff.q_w_des[k] / arm.ratio - ff.q_des[k], ff.dq_des[k],
+                  ff.dq_w_des[k])
+    arm.set_motor_torque(ff.u_ff[k])
+    lqr.sliding_sliders(arm, ~stuck[0])
+    A, _ = lqr.sampled_plant(arm, nsub)
+    z, V = np.linalg.eig(A)
+    nv = arm.model.nv
+    near = np.flatnonzero(np.abs(z - 1) < 1e-9)
+    owners = {int(np.argmax(np.abs(V[:nv, i]))) for i in near}
+    assert owners <= set(arm.slip_dof[stuck[0]].tolist()) and owners
+    keep = lqr.kept_states(arm, None, stuck[0])
+    A, _ = lqr.sampled_plant(arm, nsub, slip_locked=stuck[0])
+    assert np.abs(np.abs(np.linalg.eigvals(A[np.ix_(keep, keep)])) - 1).min() > 1e-9
+
+
+def test_full_gate_fails_a_run_with_an_unstable_mode(moving, J_design):
+    """stability_check: error stops a full-gear design whose coupled loop has a growing mode
+    (a uniform Q, stable joint by joint, diverges on the coupled arm)."""
+    from ur5_hd.control import design as D
+    from ur5_hd.errors import SimulationError
+    from ur5_hd.identification import hold_torque_model
+
+    traj = moving[0]
+    Q = [[100.0, 1e-2, 1e6, 10.0]] * 6
+    sc = load_scenario(overrides=["control.stability_check=error", "control.check_points=4",
+                                  f"control.lqr_q={Q}", "control.lqr_r=[1, 1, 1, 1, 1, 1]"])
+    with pytest.raises(SimulationError, match="unstable"):
+        D.design(sc.config, traj, J_design, -hold_torque_model(sc.config.robot, traj.q),
+                 use_cache=False)

@@ -153,7 +153,18 @@ def initial_state(arm: Arm, ff: ffm.Feedforward, how: str) -> None:
     torsion."""
     if how == "reference":
         s0, ds0 = ffm.plant_torsion(arm.drives, ff.tau_link[0], ff.dtau_link[0])
-        arm.set_state(ff.q_des[0], s0, ff.dq_des[0], arm.ratio * (ff.dq_des[0] + ds0))
+        if not arm.effects.transmission_error:
+            arm.set_state(ff.q_des[0], s0, ff.dq_des[0], arm.ratio * (ff.dq_des[0] + ds0))
+            return
+        # the gear output q_w/N + e(q_w) at q + s0: the true torsion is s0 (the arm's own
+        # transmission error: the plant's initial state, not the controller's knowledge)
+        N, te = arm.ratio, arm.transmission_errors
+        r, dr = ff.q_des[0] + s0, ff.dq_des[0] + ds0
+        q_w = N * r
+        for _ in range(8):
+            q_w = N * (r - np.array([e.error(x) for e, x in zip(te, q_w)]))
+        slope = np.array([e.slope(x) for e, x in zip(te, q_w)])
+        arm.set_state(ff.q_des[0], q_w / N - ff.q_des[0], ff.dq_des[0], dr / (1 / N + slope))
     else:
         arm.set_state(ff.q_des[0], np.zeros(N_JOINTS), ff.dq_des[0])
 

@@ -188,6 +188,50 @@ def coupled_notes(c: lqr.CoupledCheck, feedback: bool, lossless: bool = False) -
     return lqr.stability_gate(c, feedback=feedback, lossless=lossless).warnings
 
 
+def gear_compensation(config: ScenarioConfig, drives, *,
+                      use_cache: bool = True) -> ffm.Compensation | None:
+    """What the feedforward compensates of the gear (``control.compensate``): with
+    ``inverse_dynamics`` only (the report scheme stays the report's), and each effect only
+    where the robot's model has it (``robot.effects``): the flexspline damping c, the
+    hysteresis element (k, F), and the transmission error as the map measured by the
+    transmission experiment (:mod:`ur5_hd.identification.transmission`, cached). None when
+    nothing is compensated."""
+    cc, eff = config.control, config.robot.effects
+    if cc.feedforward != "inverse_dynamics":
+        return None
+    want = cc.compensate
+    damping = np.array([d.damping if want.damping and eff.damping else 0.0 for d in drives])
+    hysteresis = (tuple((d.hysteresis.stiffness, d.hysteresis.slip_torque) for d in drives)
+                  if want.hysteresis and eff.hysteresis else None)
+    maps = None
+    if want.transmission_error and eff.transmission_error:
+        from ur5_hd.identification import transmission
+
+        table = transmission.identify_transmission(config, use_cache=use_cache)
+        maps = tuple(transmission.joint_maps(table, config.robot))
+    if not damping.any() and hysteresis is None and maps is None:
+        return None
+    return ffm.Compensation(damping, hysteresis, maps)
+
+
+def reference_sliders(arm, ff, idx) -> tuple[np.ndarray | None, list | None]:
+    """The hysteresis sliders' angles along the reference [rad] (n, 6) and, at the check
+    samples ``idx``, which of them the reference holds stuck ((6,) bool each): the
+    feedforward's own (it inverted the element) or, when it does not compensate the
+    hysteresis, the element's play operator along the plant's torsion for the reference's
+    link torque. A slider is stuck at a sample where it does not move to the samples before
+    and after. (None, None) without hysteresis."""
+    if getattr(arm, "slip_dof", None) is None:
+        return None, None
+    z = ff.slip
+    if z is None:
+        x = ffm.plant_torsion(arm.drives, ff.tau_link, ff.dtau_link)[0]
+        z = np.column_stack([el.play(x[:, i]) for i, el in enumerate(arm.hysteresis_elements)])
+    n = len(z)
+    stuck = [(z[max(k - 1, 0)] == z[k]) & (z[min(k + 1, n - 1)] == z[k]) for k in idx]
+    return z, stuck
+
+
 def design(config: ScenarioConfig, trajectory, J, tau_g, *, tau_g_rates=None, inertia=None,
            gravity=None, use_cache: bool = True) -> Design:
     """Controller design for a reference, link inertias ``J`` (6,) [kg m^2] and gravity
@@ -201,16 +245,22 @@ def design(config: ScenarioConfig, trajectory, J, tau_g, *, tau_g_rates=None, in
     ff = ffm.compute(trajectory, arm.drives, mode=cc.feedforward, torsion=cc.torsion_mode,
                      J=J, tau_g=tau_g, tau_g_rates=tau_g_rates, rigid_model=rigid,
                      friction=cc.compensate_friction,
-                     smoothing_speed=cc.friction_smoothing_speed, hold=cc.hold)
+                     smoothing_speed=cc.friction_smoothing_speed, hold=cc.hold,
+                     compensation=gear_compensation(config, arm.drives, use_cache=use_cache))
     gains = design_gains(config, J, use_cache=use_cache)
     K = lqr.gain_matrix(gains) * (1.0 if cc.feedback else 0.0)
     n = len(trajectory.t)
     idx = np.unique(np.linspace(0, n - 1, cc.check_points).round().astype(int))
-    states = [(ff.q_des[k], ff.s_des[k], ff.dq_des[k], ff.dq_w_des[k], ff.u_ff[k]) for k in idx]
+    slip, slip_stuck = reference_sliders(arm, ff, idx)
+    # the MuJoCo torsion s = q_w/N - q of the reference (the true torsion s_des less the
+    # transmission error the wave-generator reference allows for)
+    s_joint = ff.q_w_des / arm.ratio - ff.q_des
+    states = [(ff.q_des[k], s_joint[k], ff.dq_des[k], ff.dq_w_des[k], ff.u_ff[k],
+               None if slip is None else slip[k]) for k in idx]
     stuck = [lqr.standstill(arm, ff.dq_w_des[k], ff.u_ff[k], ff.tau_link[k],
                             cc.friction_smoothing_speed) for k in idx]
     coupled = lqr.coupled_check(arm, K, nsub, config.control_period, states, ff.t[idx],
-                                locked=stuck)
+                                locked=stuck, slip_locked=slip_stuck)
     gate = lqr.stability_gate(coupled, feedback=cc.feedback, lossless=lqr.lossless_gear(arm))
     problems = gate.problems
     if cc.stability_check != "ignore" and problems:

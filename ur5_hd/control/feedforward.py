@@ -228,19 +228,23 @@ def torsion_with_hysteresis(target: np.ndarray, curve, k: float, F: float) -> tu
     return xs, zs
 
 
-def gear_torsion(tau, dt: float, drives, comp: Compensation, passes: int = 3):
+def gear_torsion(tau, dt: float, drives, comp: Compensation, passes: int = 3,
+                 damped_rate=None):
     """Torsion [rad] (n, 6) whose flexspline torque T(s) + c ds/dt + h is ``tau`` [Nm]
     (n, 6) along the path sampled every ``dt`` [s], and the hysteresis sliders' angles z
     [rad] (n, 6; None without hysteresis): ``passes`` fixed-point passes on the damping
     term c ds/dt (ds from the previous pass by :func:`sample_derivatives`; it is a few mNm,
     and a pass shrinks its error at angular frequency w by c w / K, < 0.25 up to the
-    Nyquist frequency of the samples)."""
+    Nyquist frequency of the samples). ``damped_rate`` [rad/s] (n, 6): the rate the damper
+    sees, when it is not ds/dt (with a transmission error the damper acts on the MuJoCo
+    torsion q_w/N - q, not on the true torsion); one pass then."""
     tau = np.asarray(tau, float)
     c = np.asarray(comp.damping, float)
     s = np.column_stack([d.curve.torsion(tau[:, i]) for i, d in enumerate(drives)])
     z = None
-    for _ in range(passes if c.any() else 1):
-        target = tau - (c * sample_derivatives(s, dt)[0] if c.any() else 0.0)
+    for _ in range(passes if c.any() and damped_rate is None else 1):
+        rate = sample_derivatives(s, dt)[0] if damped_rate is None else damped_rate
+        target = tau - (c * rate if c.any() else 0.0)
         if comp.hysteresis is None:
             s = np.column_stack([d.curve.torsion(target[:, i]) for i, d in enumerate(drives)])
             continue
@@ -329,19 +333,26 @@ def compute(traj, drives: tuple[HarmonicDrive, ...], *, mode: FeedforwardMode,
     ds, dds = dtau / slope, ddtau / slope
     comp = compensation
     z = None
-    if comp is not None and (np.any(comp.damping) or comp.hysteresis is not None):
-        if torsion != "nonlinear":
-            raise ValueError("the gear compensation needs torsion: nonlinear")
-        s, z = gear_torsion(tau, dt, drives, comp)
-        ds, dds = sample_derivatives(s, dt)
     e1 = 0.0
-    if comp is not None and comp.transmission is not None:
-        q_w, dq_w, ddq_w, e1 = wave_generator_reference(q + s, dq + ds, ddq + dds, N,
-                                                        comp.transmission)
-    else:
-        q_w = N * (q + s)
-        dq_w = N * (dq + ds)
-        ddq_w = N * (ddq + dds)
+    losses = comp is not None and (np.any(comp.damping) or comp.hysteresis is not None)
+    te = comp is not None and comp.transmission is not None
+    if losses and torsion != "nonlinear":
+        raise ValueError("the gear compensation needs torsion: nonlinear")
+    damped = None
+    # with both a damper and a transmission error the damper's rate dq_w/N - dq depends on
+    # the wave-generator reference: fixed-point passes over both
+    for _ in range(3 if (te and losses and np.any(comp.damping)) else 1):
+        if losses:
+            s, z = gear_torsion(tau, dt, drives, comp, damped_rate=damped)
+            ds, dds = sample_derivatives(s, dt)
+        if te:
+            q_w, dq_w, ddq_w, e1 = wave_generator_reference(q + s, dq + ds, ddq + dds, N,
+                                                            comp.transmission)
+            damped = dq_w / N - dq
+        else:
+            q_w = N * (q + s)
+            dq_w = N * (dq + ds)
+            ddq_w = N * (ddq + dds)
     if friction and smoothing_speed is None:
         raise ValueError("the friction compensation needs smoothing_speed "
                          "(control.friction_smoothing_speed)")

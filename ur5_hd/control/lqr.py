@@ -233,7 +233,8 @@ def standstill(arm, dq_w_des, u_ff, tau_link, speed: float) -> np.ndarray:
     return slow & (np.abs(net) < breakaway)
 
 
-def sampled_plant(arm, nsub: int, eps: float = 1e-6, locked=None) -> tuple[np.ndarray, np.ndarray]:
+def sampled_plant(arm, nsub: int, eps: float = 1e-6, locked=None,
+                  slip_locked=None) -> tuple[np.ndarray, np.ndarray]:
     """Linearised map of one held control period of the flexible arm at its current state.
 
     ``mjd_transitionFD`` gives ``dz' = A1 dz + B1 du`` over one physics step (z: the
@@ -243,7 +244,8 @@ def sampled_plant(arm, nsub: int, eps: float = 1e-6, locked=None) -> tuple[np.nd
     (a non-smooth constraint: sliding it adds no derivative). A rotor that sticks on it
     instead is locked with ``locked`` ((6,) bool): its armature is multiplied by
     :data:`LOCK_FACTOR`, so it does not move; :func:`kept_states` then removes its two
-    states."""
+    states. The same for the hysteresis sliders ``slip_locked`` ((6,) bool) the reference
+    holds stuck."""
     m = arm.model
     nx = 2 * m.nv + m.na
     A1 = np.zeros((nx, nx))
@@ -251,7 +253,7 @@ def sampled_plant(arm, nsub: int, eps: float = 1e-6, locked=None) -> tuple[np.nd
     # linearised on the arm's own model, changed for the call and restored: the arm's
     # passive-force callback (arm.stepping) recognises its model, so every force the arm
     # adds in Python is in the derivative too
-    with _smoothed(arm, locked), arm.stepping():
+    with _smoothed(arm, locked, slip_locked), arm.stepping():
         d = mujoco.MjData(m)
         d.qpos[:], d.qvel[:], d.ctrl[:] = arm.data.qpos, arm.data.qvel, arm.data.ctrl
         d.act[:] = arm.data.act
@@ -268,31 +270,64 @@ def sampled_plant(arm, nsub: int, eps: float = 1e-6, locked=None) -> tuple[np.nd
 
 
 @contextlib.contextmanager
-def _smoothed(arm, locked=None):
+def _smoothed(arm, locked=None, slip_locked=None):
     """``arm.model`` without friction loss (a non-smooth constraint: sliding it adds no
-    derivative) and with the rotors ``locked`` ((6,) bool) locked (armature times
-    :data:`LOCK_FACTOR`), restored on exit."""
+    derivative) and with the rotors ``locked`` and the hysteresis sliders ``slip_locked``
+    ((6,) bool each) locked (armature times :data:`LOCK_FACTOR`), restored on exit."""
     m = arm.model
     friction, armature = m.dof_frictionloss.copy(), m.dof_armature.copy()
     try:
         m.dof_frictionloss[:] = 0.0
         if locked is not None:
             m.dof_armature[arm.motor_dof[np.asarray(locked, bool)]] *= LOCK_FACTOR
+        if slip_locked is not None and getattr(arm, "slip_dof", None) is not None:
+            m.dof_armature[arm.slip_dof[np.asarray(slip_locked, bool)]] *= LOCK_FACTOR
         yield m
     finally:
         m.dof_frictionloss[:] = friction
         m.dof_armature[:] = armature
 
 
-def kept_states(arm, locked=None) -> np.ndarray:
-    """(24,) True for the tangent states that stay when the rotors ``locked`` (6,) bool are
-    stuck (their angle and speed are removed)."""
+def kept_states(arm, locked=None, slip_locked=None) -> np.ndarray:
+    """(2 nv + na,) True for the tangent states that stay when the rotors ``locked`` and the
+    hysteresis sliders ``slip_locked`` ((6,) bool each) are stuck: their angle and speed are
+    removed. A stuck slider is a memory state, not a mode: no force acts on it while its
+    element carries less than the slip torque, so its angle has the neutral eigenvalue 1
+    (and any perturbation short of breakaway leaves it where it is)."""
     nv = arm.model.nv
     keep = np.ones(2 * nv + arm.model.na, bool)
     if locked is not None:
         md = arm.motor_dof[np.asarray(locked, bool)]
         keep[md] = keep[nv + md] = False
+    if slip_locked is not None and getattr(arm, "slip_dof", None) is not None:
+        sd = arm.slip_dof[np.asarray(slip_locked, bool)]
+        keep[sd] = keep[nv + sd] = False
     return keep
+
+
+#: how far a sliding hysteresis slider is put past its slip torque for the linearisation, in
+#: units of the element torque that one finite-difference step (1e-6 rad) changes
+SLIDE_MARGIN = 10.0
+
+
+def sliding_sliders(arm, sliding, eps: float = 1e-6) -> None:
+    """Put the hysteresis sliders ``sliding`` ((6,) bool) of ``arm``'s current state firmly
+    on their sliding side: the element torque h = k (x - z) keeps its sign and gets the
+    magnitude F + :data:`SLIDE_MARGIN` k ``eps``, so that the finite differences of the
+    linearisation (steps of ``eps``) all see the slider sliding (at |h| = F exactly, where a
+    slider that follows its torsion sits, they would straddle the stick / slip corner)."""
+    sel = np.flatnonzero(np.asarray(sliding, bool))
+    if not sel.size:
+        return
+    x, z = arm.true_torsion, arm.slip_angle
+    d = arm.data
+    for i in sel:
+        el = arm.hysteresis_elements[i]
+        sign = 1.0 if x[i] >= z[i] else -1.0
+        d.qpos[arm.slip_qpos[i]] = x[i] - sign * (el.slip_torque + SLIDE_MARGIN * el.stiffness
+                                                   * eps) / el.stiffness
+    with arm.stepping():
+        mujoco.mj_forward(arm.model, d)
 
 
 def measurement_matrix(arm) -> np.ndarray:
@@ -348,7 +383,7 @@ def _max_of(z, cls, c):
 
 
 def coupled_check(arm, K: np.ndarray, nsub: int, period: float, states, times,
-                  keep: int = 4, locked=None) -> CoupledCheck:
+                  keep: int = 4, locked=None, slip_locked=None) -> CoupledCheck:
     """Closed-loop poles of the full plant at each of ``states``, free and locked.
 
     Args:
@@ -356,12 +391,16 @@ def coupled_check(arm, K: np.ndarray, nsub: int, period: float, states, times,
         K: (6, 4) gains for u = -K x.
         nsub: Physics steps per control period.
         period: Control period [s] (for the frequencies).
-        states: Iterable of ``(q, torsion, dq, dq_w, tau_w)`` linearisation points.
+        states: Iterable of ``(q, torsion, dq, dq_w, tau_w)`` linearisation points, or
+            ``(q, torsion, dq, dq_w, tau_w, slip)`` with the hysteresis sliders' angles.
         times: Their times [s].
         keep: How many of the largest poles to keep per point.
         locked: Per state a (6,) bool of the rotors stuck there (:func:`standstill`);
             None: all sliding. The locked variant is linearised where some but not all
             rotors are stuck (with every rotor stuck the controller acts on nothing).
+        slip_locked: Per state a (6,) bool of the hysteresis sliders the reference holds
+            stuck there: memory states, locked and left out in both variants
+            (:func:`kept_states`); None: none.
     """
     C = measurement_matrix(arm)
     K = np.asarray(K, float)
@@ -369,14 +408,20 @@ def coupled_check(arm, K: np.ndarray, nsub: int, period: float, states, times,
     L = (np.zeros((len(states), len(arm.drives)), bool) if locked is None
          else np.array([np.asarray(x, bool) for x in locked]).reshape(len(states), -1))
     L[L.all(axis=1)] = False
+    S = ([None] * len(states) if slip_locked is None
+         else [np.asarray(x, bool) for x in slip_locked])
     mags, worst, freq, ctrl, w3, w3o, lm, lmo, lf, lj = ([] for _ in range(10))
-    for (q, s, dq, dq_w, tau), lk in zip(states, L):
-        arm.set_state(q, s, dq, dq_w)
+    for st, lk, sl in zip(states, L, S):
+        q, s, dq, dq_w, tau = st[:5]
+        arm.set_state(q, s, dq, dq_w, *(() if len(st) < 6 or st[5] is None else (st[5],)))
+        if sl is not None:
+            sliding_sliders(arm, ~sl)
         arm.set_motor_torque(tau)
-        A, B = sampled_plant(arm, nsub)
-        kf = kept_states(arm)
-        z, cls = _classified_modes(arm, closed_loop_matrix(A, B, K, C), kf, None)
-        zo, clso = _classified_modes(arm, A, kf, None)
+        A, B = sampled_plant(arm, nsub, slip_locked=sl)
+        kf = kept_states(arm, None, sl)
+        z, cls = _classified_modes(arm, closed_loop_matrix(A, B, K, C)[np.ix_(kf, kf)], kf,
+                                   None)
+        zo, clso = _classified_modes(arm, A[np.ix_(kf, kf)], kf, None)
         mags.append(np.abs(z[0]))
         worst.append(z[:keep])
         freq.append(s_plane(z[:1], period)[1][0])
@@ -384,8 +429,8 @@ def coupled_check(arm, K: np.ndarray, nsub: int, period: float, states, times,
         w3.append(_max_of(z, cls, 1))
         w3o.append(_max_of(zo, clso, 1))
         if lk.any():
-            A, B = sampled_plant(arm, nsub, locked=lk)
-            kl = kept_states(arm, lk)
+            A, B = sampled_plant(arm, nsub, locked=lk, slip_locked=sl)
+            kl = kept_states(arm, lk, sl)
             Ml = closed_loop_matrix(A, B, K, C)[np.ix_(kl, kl)]
             owner: list[int] = []
             z, cls = _classified_modes(arm, Ml, kl, lk, owner)
@@ -411,11 +456,11 @@ def coupled_check(arm, K: np.ndarray, nsub: int, period: float, states, times,
 # ---- the stability gate ----------------------------------------------------------------
 
 def lossless_gear(arm) -> bool:
-    """True when the flexsplines of ``arm``'s model dissipate nothing (the seed's gear): no
-    damping on the torsion dofs and no internal (hysteresis) state. Its stuck-rotor spring
-    modes then have no damping of their own."""
+    """True when the flexsplines of ``arm``'s model have no damping on their torsion (the
+    seed's gear). Their small vibrations then dissipate nothing: a hysteresis element, if
+    any, sticks at small amplitude and only stiffens the spring."""
     m = arm.model
-    return bool(np.all(m.dof_damping[arm.spring_dof] == 0.0) and m.na == 0)
+    return bool(np.all(m.dof_damping[arm.spring_dof] == 0.0))
 
 
 class GateReport(NamedTuple):
@@ -435,14 +480,16 @@ class GateReport(NamedTuple):
 def stability_gate(c: CoupledCheck, *, feedback: bool = True, lossless: bool = False) -> GateReport:
     """Judge every mode of the coupled check ``c``.
 
-    With feedback, a problem is: a mode the controller acts on with |z| >= 1 (rotors
-    sliding or stuck); the wrist-3 spring mode (above the Nyquist frequency: it cannot be
-    damped) made worse than with the controller off; the spring mode of a link on a stuck
-    rotor with |z| >= 1 at some pose. That last one is a warning instead when the gear is
-    ``lossless`` (a flexspline without damping or hysteresis, the seed's): its stuck-rotor
-    mode has no dissipation at all and the arm's coupling tips it over |z| = 1; it is
-    reported with the joint, the pole and its growth rate. Without feedback nothing is
-    gated (the check shows the open-loop plant)."""
+    With feedback, a problem is any mode of the check with |z| >= 1 in either friction
+    state: the modes the controller acts on, the wrist-3 spring mode and the spring modes of
+    links on stuck rotors (the stuck rotors' and sliders' own angles are left out: memory
+    states, see :func:`kept_states`). Two rules depend on the gear being ``lossless`` (no
+    flexspline damping, the seed's gear): its wrist-3 spring mode (above the Nyquist
+    frequency: the controller cannot damp it) sits at |z| ~ 1 and must also be no worse
+    than with the controller off; and its stuck-rotor spring mode, which has no dissipation
+    at all and which the arm's coupling tips over |z| = 1, is a warning instead of a
+    problem, reported with the joint, the pole and its growth rate. Without feedback
+    nothing is gated (the check shows the open-loop plant)."""
     if not feedback:
         return GateReport([], [f"control.feedback is false: the coupled check shows the "
                                f"open-loop plant (largest |z| = {c.largest:.6f}) and is not "
@@ -454,7 +501,12 @@ def stability_gate(c: CoupledCheck, *, feedback: bool = True, lossless: bool = F
             f"the coupled sampled closed loop is unstable: largest pole of the modes the "
             f"controller acts on |z| = {c.largest_controlled:.6f} at t = {c.times[k]:.3f} s"
             "; lower control.lqr_q / raise control.lqr_r")
-    if c.wrist3_excess > 0.0:
+    if c.wrist3.max() >= 1.0:
+        k = int(np.argmax(c.wrist3))
+        problems.append(f"the wrist-3 spring mode is unstable: |z| = {c.wrist3[k]:.7f} at "
+                        f"t = {c.times[k]:.3f} s; keep control.link_feedback false for joint 6 "
+                        "/ lower its weights")
+    elif lossless and c.wrist3_excess > 0.0:
         k = int(np.argmax(c.wrist3 - c.wrist3_open))
         problems.append(
             f"the controller excites the wrist-3 spring mode: |z| = {c.wrist3[k]:.7f} against "

@@ -17,9 +17,18 @@ the gear-output angle) at a **slow constant speed**: one output turn in
 q_w / N in [-pi, pi) (the motor joint's range is +-2 pi), one output turn, recorded once per
 control period.
 
+The turn is run once each way and the two readings averaged (:func:`both_ways`): at a
+finite speed the flexspline's damper, which acts on the MuJoCo torsion q_w/N - q, lags the
+output behind the kinematic error by (c / K1) de/dt (0.24 ms on the HFUS-20: 7 % of the
+twice-per-wave-generator-turn component at 4 s per turn); the lag changes sign with the
+direction, the kinematic error does not.
+
 ``transmission.npz`` holds for each size key (``hfus20``, ``hfus14``) ``motor_angle_<size>``
 [rad, motor side] (increasing, one output turn: N wave-generator turns) and
-``error_<size>`` [rad, output side], plus ``peak_to_peak_<size>`` [rad].
+``error_<size>`` [rad, output side] (both directions averaged), ``error_forward_<size>``
+(the forward turn alone, on the same angles), ``motor_angle_backward_<size>`` /
+``error_backward_<size>`` (the backward turn), plus ``peak_to_peak_<size>`` [rad] of
+``error_<size>``.
 :func:`error_map` turns a measured table into the periodic map the controller interpolates.
 """
 
@@ -39,7 +48,7 @@ from ur5_hd.io import atomic_savez
 from ur5_hd.model import build_drive_rig
 from ur5_hd.progress import Progress
 
-ALGORITHM = "transmission-1"
+ALGORITHM = "transmission-2"
 #: identification fields the experiment reads (its cache key: these, the robot and the
 #: control period)
 KEY_FIELDS = ("transmission_turn_time", "transmission_ramp_time",
@@ -75,15 +84,18 @@ def transmission_rig(robot: RobotConfig, gear_name: str, output_inertia: float) 
     return Arm(build_drive_rig(robot, joint, output_inertia), robot, "native")
 
 
-def run_turn(arm: Arm, config: ScenarioConfig, name: str = "transmission turn") -> Turn:
-    """Drive the rig's input through one output turn (module docstring) and record the
-    input angle and the error at the end of every control period of the turn."""
+def run_turn(arm: Arm, config: ScenarioConfig, name: str = "transmission turn",
+             direction: float = 1.0) -> Turn:
+    """Drive the rig's input through one output turn (module docstring) in ``direction``
+    (+1: q_w increasing from -pi N, -1: decreasing from +pi N) and record the input angle
+    and the error at the end of every control period of the turn (returned with the input
+    angle increasing)."""
     ident = config.identification
     period, nsub = config.control_period, rig.steps_per_period(config)
     gains = rig.drive_gains(arm, ident)
-    speed = 2 * np.pi / ident.transmission_turn_time
+    speed = direction * 2 * np.pi / ident.transmission_turn_time
     ramp = ident.transmission_ramp_time
-    start = -np.pi - 0.5 * speed * ramp               # the constant speed begins at -pi
+    start = -direction * np.pi - 0.5 * speed * ramp   # the constant speed begins at -+pi
     rig.start(arm, np.array([start]))
     n_ramp = int(np.ceil(ramp / period))
     # the input lags its reference by a constant at constant speed: run on until it has
@@ -99,9 +111,27 @@ def run_turn(arm: Arm, config: ScenarioConfig, name: str = "transmission turn") 
         rig.check(arm, name, (k + 1) * period, bound)
         qw[k] = arm.q_w[0]
         err[k] = arm.q[0] - arm.q_w[0] / N
+    if direction < 0:
+        qw, err = -qw, err                             # walk the turn as if increasing
     first = n_ramp + int(np.argmax(qw[n_ramp:] >= -np.pi * N))
     last = first + int(np.searchsorted(qw[first:], qw[first] + 2 * np.pi * N))
-    return Turn(qw[first:last].copy(), err[first:last].copy())
+    qw, err = qw[first:last].copy(), err[first:last].copy()
+    if direction < 0:
+        qw, err = -qw[::-1], err[::-1]
+    return Turn(qw, err)
+
+
+def both_ways(forward: Turn, backward: Turn) -> Turn:
+    """The error of the two directions averaged on the forward turn's input angles (the
+    backward turn interpolated there, periodically): the rate-dependent part of a slow
+    turn's reading -- the damper's lag (c / K1) de/dt, of opposite sign in the two
+    directions -- cancels, the kinematic error stays."""
+    N_period = forward.motor_angle[-1] - forward.motor_angle[0]
+    x = backward.motor_angle
+    period = 2 * np.pi * round(N_period / (2 * np.pi))
+    back = np.interp(np.mod(forward.motor_angle - x[0], period), x - x[0], backward.error,
+                     period=period)
+    return Turn(forward.motor_angle, 0.5 * (forward.error + back))
 
 
 def peak_to_peak(turn: Turn) -> float:
@@ -178,9 +208,13 @@ def _compute(config: ScenarioConfig, quiet: bool) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     for j, name in enumerate(sizes):
         arm = transmission_rig(robot, name, ident.transmission_output_inertia)
-        turn = run_turn(arm, config, f"{name} transmission-error turn")
+        fwd = run_turn(arm, config, f"{name} transmission-error turn (forward)", 1.0)
+        bwd = run_turn(arm, config, f"{name} transmission-error turn (backward)", -1.0)
+        turn = both_ways(fwd, bwd)
         key = size_key(name)
         out[f"motor_angle_{key}"], out[f"error_{key}"] = turn
+        out[f"error_forward_{key}"] = fwd.error
+        out[f"motor_angle_backward_{key}"], out[f"error_backward_{key}"] = bwd
         out[f"peak_to_peak_{key}"] = np.array(peak_to_peak(turn))
         bar.update(j + 1)
     bar.done()
