@@ -49,6 +49,11 @@ def usable_cache_dir() -> Path:
     return path
 
 
+def is_cached(kind: str, key: str) -> bool:
+    """Whether the cache holds an entry for ``kind``/``key`` (a cheap look, no read)."""
+    return (cache_dir() / f"{kind}-{CACHE_VERSION}-{key}.npz").is_file()
+
+
 def cached(kind: str, key: str, compute: Callable[[], dict[str, np.ndarray]],
            enabled: bool = True) -> tuple[dict[str, np.ndarray], bool]:
     """Return ``(arrays, hit)``: the cached arrays for ``kind``/``key`` or ``compute()``'s.

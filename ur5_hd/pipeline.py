@@ -74,6 +74,7 @@ def inputs(config: ScenarioConfig, use_cache: bool = True, quiet: bool = True) -
     from ur5_hd import identification as ident
     from ur5_hd import ik
 
+    pending = _start_gear_experiments(config, use_cache, quiet)
     traj = ik.solve_trajectory(config, use_cache=use_cache, quiet=quiet)
     inertia = ident.identify_inertia(config, use_cache=use_cache, quiet=quiet)
     gravity = ident.identify_gravity(config, traj, use_cache=use_cache, quiet=quiet)
@@ -85,7 +86,52 @@ def inputs(config: ScenarioConfig, use_cache: bool = True, quiet: bool = True) -
                               f"{np.shape(gravity.tau_hold_model)}, the trajectory "
                               f"{traj.q.shape}: the cached identification is stale")
     return Inputs(traj, inertia, gravity, J, J_identified, controller_gravity(config, gravity),
-                  notes, gear_experiments(config, use_cache, quiet))
+                  notes, _finish_gear_experiments(pending, config, use_cache, quiet))
+
+
+def _start_gear_experiments(config: ScenarioConfig, use_cache: bool, quiet: bool):
+    """Start :func:`gear_experiments` in a forked worker process, so that the gears'
+    experiments (single drives, independent of the arm's trajectory and identification) run
+    on a second core while this process solves the IK and identifies the arm. Returns the
+    pending result, or None (no fork on this platform, or the cache already has both)."""
+    import multiprocessing as mp
+
+    from ur5_hd.cache import is_cached
+    from ur5_hd.identification import stiffness, transmission
+
+    if "fork" not in mp.get_all_start_methods():
+        return None
+    if use_cache and all(is_cached(kind, mod.cache_key(config))
+                         for kind, mod in (("stiffness", stiffness),
+                                           ("transmission", transmission))):
+        return None
+    say("identify stiffness + transmission: the gears' experiments, in parallel", quiet)
+    pool = mp.get_context("fork").Pool(1)
+    pending = pool.apply_async(_gear_worker, (config, use_cache))
+    pool.close()
+    return pool, pending
+
+
+def _gear_worker(config: ScenarioConfig, use_cache: bool):
+    """The worker's job: the experiments' arrays, or None if they failed (then the parent
+    runs them itself and reports the error; an exception need not survive pickling)."""
+    try:
+        return gear_experiments(config, use_cache, True)
+    except Exception:  # noqa: BLE001 - rerun in the parent, which raises it properly
+        return None
+
+
+def _finish_gear_experiments(pending, config: ScenarioConfig, use_cache: bool, quiet: bool):
+    """The worker's result (waiting for it), or the experiments run here."""
+    if pending is not None:
+        pool, result = pending
+        try:
+            arrays = result.get()
+        finally:
+            pool.join()
+        if arrays is not None:
+            return arrays
+    return gear_experiments(config, use_cache, quiet)
 
 
 def gear_experiments(config: ScenarioConfig, use_cache: bool = True,
