@@ -4,6 +4,16 @@ Numbers that a test compares against are typed in the test from the seed report 
 datasheet (never read back from the config); the fixtures here only build models and
 variants of the robot config (friction or gravity switched off) and measure frequencies.
 
+MuJoCo warnings fail the test in which they arrive: MuJoCo reports an unstable or
+overfull simulation (NaN/Inf/huge qpos, qvel, qacc or ctrl, a full contact or constraint
+buffer, a bad inertia) through ``mju_warning``, prints it and carries on, often after
+resetting the data; a test that passes on such a run has not tested the physics. The guard
+installs a process-wide ``mju_user_warning`` hook that collects every message and fails
+the test at teardown if any arrived. A test that provokes a warning on purpose (a divergence
+test) carries ``@pytest.mark.mujoco_warning`` and asserts the message itself through the
+``mujoco_warnings`` fixture. Subprocess runs of the CLI are outside the hook; their tests
+read stderr.
+
 The whole session uses its own cache folder (``UR5_HD_CACHE``, set before ur5_hd is
 imported, removed at exit): the user's cache is never read nor written by the tests, and
 subprocesses inherit the setting.
@@ -21,10 +31,47 @@ SESSION_CACHE = tempfile.mkdtemp(prefix="ur5_hd-test-cache-")
 os.environ["UR5_HD_CACHE"] = SESSION_CACHE
 atexit.register(shutil.rmtree, SESSION_CACHE, ignore_errors=True)
 
+import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from ur5_hd.config import RobotConfig, load_robot  # noqa: E402
+
+
+pytest_plugins = ["pytester"]
+
+#: MuJoCo warning messages since the last test's teardown (module and session fixtures set
+#: up for a test count as that test's)
+_MUJOCO_WARNINGS: list[str] = []
+
+
+def _record_mujoco_warning(message: str) -> None:
+    _MUJOCO_WARNINGS.append(message)
+
+
+mujoco.set_mju_user_warning(_record_mujoco_warning)
+
+
+@pytest.fixture(autouse=True)
+def _fail_on_mujoco_warning(request):
+    """Fail the test if MuJoCo warned during it, unless it is marked ``mujoco_warning``."""
+    # installed again per test: a nested pytest run (pytester) may have replaced the hook
+    mujoco.set_mju_user_warning(_record_mujoco_warning)
+    yield
+    caught = list(_MUJOCO_WARNINGS)
+    _MUJOCO_WARNINGS.clear()
+    if caught and request.node.get_closest_marker("mujoco_warning") is None:
+        pytest.fail(f"MuJoCo warned {len(caught)} time(s) during this test: "
+                    + " | ".join(caught[:5])
+                    + " (mark the test @pytest.mark.mujoco_warning if it provokes this on "
+                      "purpose, and assert the message)", pytrace=False)
+
+
+@pytest.fixture
+def mujoco_warnings() -> list[str]:
+    """The MuJoCo warning messages of this test so far (live list), for tests marked
+    ``mujoco_warning`` that provoke one and assert it."""
+    return _MUJOCO_WARNINGS
 
 
 @pytest.fixture(scope="session")
