@@ -159,12 +159,23 @@ def test_fit_mass_matrix_is_exact_on_exact_data():
 
 
 def test_joint_inertias_follow_inertia_source(config, result):
+    """Each inertia_source hands the controller a different J, each recognised by an
+    independent value: ``model`` the diagonal of the Newton-Euler mass matrix written from
+    the seed's tables (exact but the rotors' 1e-12 kg placeholders), ``least_squares`` the
+    same within the fit's 1 %, ``protocol_average`` the report's own Table 3 averages of
+    M11, M33, M66 (the tolerances of test_protocol_reproduces_table3_columns), which for
+    joint 3 lies more than 100 % above M33 and so cannot be confused with the other two."""
     pick = lambda s: joint_inertias(dataclasses.replace(  # noqa: E731
         config, identification=dataclasses.replace(config.identification, inertia_source=s)),
         result)
-    np.testing.assert_array_equal(pick("protocol_average"), result.M_kk_protocol.mean(0))
-    np.testing.assert_array_equal(pick("least_squares"), np.diag(result.M_fit))
-    np.testing.assert_array_equal(pick("model"), np.diag(result.M_model))
+    exact = np.diag(rne_mass_matrix(DH, LINKS, result.q0))
+    np.testing.assert_allclose(pick("model"), exact, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(pick("least_squares"), exact, rtol=0.01)
+    avg = pick("protocol_average")
+    np.testing.assert_allclose(avg[[2, 5]], [np.mean(TABLE3_M33), np.mean(TABLE3_M66)],
+                               rtol=0.05)
+    assert avg[0] == pytest.approx(np.mean(TABLE3_M11), rel=0.10)
+    assert avg[2] > 2 * exact[2]
 
 
 def test_write_inertia(tmp_path, result):
@@ -232,13 +243,23 @@ def test_gravity_off_gives_zero_gravity_torque(config):
     assert np.abs(res.tau_hold_measured).max() < 1e-9
 
 
-def test_measured_hold_torques_equal_model(config):
+def test_measured_hold_torques_equal_newton_euler(config):
+    """Started on the model's hold torques, the flexible arm stays at rest and its
+    flexspline torques are the gravity torques of an independent Newton-Euler from the
+    seed's tables; the report's tau_g is their negative (the torque gravity exerts on each
+    link). Agreement to 1e-9 Nm: the only model difference is the six rotor placeholder
+    bodies of 1e-12 kg (robot.physics.rotor_placeholder_mass) within ~1 m of every axis,
+    6 x 1e-12 kg x 9.81 m/s^2 x 1 m = 6e-11 Nm."""
+    cfg = dataclasses.replace(config, identification=dataclasses.replace(
+        config.identification, hold_start="model"))
     traj = _trajectory(_poses(12, seed=5))
-    res = identify_gravity(config, traj, use_cache=False)
+    res = identify_gravity(cfg, traj, use_cache=False)
     assert len(res.t_measured) == min(12, config.identification.hold_samples)
-    diff, peak = grav.agreement(res)
-    assert diff < 0.005 * peak
-    np.testing.assert_array_equal(gravity_torque(res), -res.tau_hold_model)
+    G = np.array([rne_gravity(DH, LINKS, qi, (0.0, 0.0, -G0)) for qi in res.q_ref])
+    idx = np.searchsorted(res.t, res.t_measured)
+    assert np.abs(res.tau_hold_measured - G[idx]).max() < 1e-9
+    assert np.abs(gravity_torque(res) + G).max() < 1e-9
+    assert np.abs(G).max() > 10                                 # the poses load the arm
 
 
 def test_released_arm_settles_on_the_model_hold_torques(config):
