@@ -146,25 +146,36 @@ def test_native_spring_force_is_the_seed_curve(robot):
             np.testing.assert_allclose(-d.qfrc_passive[arm.spring_dof], T, rtol=1e-12, atol=1e-12)
 
 
-def test_drive_rig_is_built_by_the_arm_code(robot):
-    """The rig's joint carries exactly the arm's per-joint parameters."""
-    arm_m = build_model(robot)
+def test_drive_rig_carries_the_datasheet_joint(robot):
+    """Each one-drive rig, checked against the seed's and the datasheet's numbers typed
+    here: reflected rotor inertia N^2 Jin and viscous friction N^2 B_mw on the motor, the
+    Coulomb loss (C+ - C-) / 2 and its offset, gear N, no extra inertia on the torsion,
+    the load inertia asked for, and the flexspline torque -qfrc_passive of the seed's curve
+    in all three stiffness regions of the joint's gear."""
+    from test_harmonic_drive import DATASHEET, GEAR_OF_JOINT, typed_torque
+
     for j in range(6):
-        rig = build_drive_rig(robot, j, 0.01)
-        for name in (f"motor{j + 1}", f"spring{j + 1}"):
-            ja = mujoco.mj_name2id(arm_m, mujoco.mjtObj.mjOBJ_JOINT, name)
-            jr = mujoco.mj_name2id(rig, mujoco.mjtObj.mjOBJ_JOINT, name)
-            da, dr = arm_m.jnt_dofadr[ja], rig.jnt_dofadr[jr]
-            for field in ("dof_armature", "dof_damping", "dof_frictionloss"):
-                assert getattr(rig, field)[dr] == getattr(arm_m, field)[da], (name, field)
-            assert rig.jnt_stiffness[jr] == arm_m.jnt_stiffness[ja]
-        for t in ("k2", "k3"):
-            ta = mujoco.mj_name2id(arm_m, mujoco.mjtObj.mjOBJ_TENDON, f"spring{j + 1}_{t}")
-            tr = mujoco.mj_name2id(rig, mujoco.mjtObj.mjOBJ_TENDON, f"spring{j + 1}_{t}")
-            assert rig.tendon_stiffness[tr] == arm_m.tendon_stiffness[ta]
-            np.testing.assert_array_equal(rig.tendon_lengthspring[tr], arm_m.tendon_lengthspring[ta])
-        load = mujoco.mj_name2id(rig, mujoco.mjtObj.mjOBJ_BODY, "load")
-        assert rig.body_inertia[load] == pytest.approx([0.01] * 3)
+        m = build_drive_rig(robot, j, 0.01)
+        arm = Arm(m, robot)
+        motor = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"motor{j + 1}")]
+        spring = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"spring{j + 1}")]
+        assert m.dof_armature[motor] == pytest.approx(N**2 * JIN[j], rel=1e-12)
+        assert m.dof_damping[motor] == pytest.approx(N**2 * B_MW, rel=1e-12)
+        assert m.dof_frictionloss[motor] == pytest.approx((C_PLUS - C_MINUS) / 2, rel=1e-12)
+        assert m.dof_armature[spring] == 0 and m.dof_damping[spring] == 0
+        act = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"motor{j + 1}")
+        assert m.actuator_gear[act, 0] == N
+        off = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"coulomb_offset{j + 1}")
+        assert m.actuator_biasprm[off, 0] == pytest.approx(-(C_PLUS + C_MINUS) / 2, rel=1e-12)
+        load = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "load")
+        assert m.body_inertia[load] == pytest.approx([0.01] * 3)
+        gear = DATASHEET[GEAR_OF_JOINT[j]]
+        for frac in (0.5, 1.5, 3.0):                      # K1, K2 and K3 regions
+            for sign in (1, -1):
+                s = sign * frac * gear[0] / gear[2]
+                arm.set_state(np.zeros(1), torsion=[s])   # at rest: no damping force
+                T = typed_torque(s, *gear[:5])
+                assert -arm.data.qfrc_passive[spring] == pytest.approx(T, rel=1e-12), (j, s)
 
 
 def test_two_seconds_of_random_torques_raise_no_warning(robot):
