@@ -11,7 +11,7 @@ import scipy.linalg
 from ur5_hd.arm import Arm
 from ur5_hd.config import load_scenario
 from ur5_hd.control import lqr
-from ur5_hd.control.linear_model import joint_model, joint_models, zoh
+from ur5_hd.control.linear_model import JointModel, joint_model, joint_models, zoh
 from ur5_hd.harmonic_drive import drives
 from ur5_hd.model import build_model
 from ur5_hd.simulation import steps_per_period
@@ -63,17 +63,52 @@ def test_gain_solves_the_discrete_riccati_equation(robot):
                                np.sort_complex(np.linalg.eigvals(Ad - Bd @ K[None, :])), rtol=1e-6)
 
 
-def test_scalar_lqr_oracle():
-    """Scalar x+ = a x + b u: P solves P = q + a^2 P - (a b P)^2 / (r + b^2 P) in closed
-    form, K = a b P / (r + b^2 P); control.dlqr (what design_joint calls) agrees."""
-    a, b, q, r = 1.02, 0.5, 3.0, 0.7
-    # b^2 P^2 + (r - a^2 r - q b^2) P - q r = 0
-    A2, B2, C2 = b**2, r - a**2 * r - q * b**2, -q * r
-    P = (-B2 + np.sqrt(B2**2 - 4 * A2 * C2)) / (2 * A2)
-    K_oracle = a * b * P / (r + b**2 * P)
-    K, S, E = control.dlqr(np.array([[a]]), np.array([[b]]), np.array([[q]]), np.array([[r]]))
-    assert np.isclose(float(np.asarray(K).ravel()[0]), K_oracle, rtol=1e-10)
-    assert np.isclose(float(np.asarray(S).ravel()[0]), P, rtol=1e-10)
+def _scalar_plant(alpha: float, beta: float) -> JointModel:
+    """A first-order continuous plant x' = alpha x + beta u in JointModel form (design_joint
+    reads A and B_u only)."""
+    return JointModel(np.array([[alpha]]), np.array([[beta, 0.0]]), 0.0, 0.0, 0.0, 1.0, 1.0)
+
+
+def _scalar_dlqr(a: float, b: float, q: float, r: float) -> tuple[float, float]:
+    """Closed form of the scalar discrete LQR x+ = a x + b u, cost sum q x^2 + r u^2: the
+    DARE P = q + a^2 P - (a b P)^2 / (r + b^2 P) is the quadratic
+    b^2 P^2 + (r - a^2 r - q b^2) P - q r = 0, whose positive root is the stabilising
+    solution; K = a b P / (r + b^2 P). Returns (K, P)."""
+    c2, c1, c0 = b**2, r - a**2 * r - q * b**2, -q * r
+    P = (-c1 + np.sqrt(c1**2 - 4 * c2 * c0)) / (2 * c2)
+    return a * b * P / (r + b**2 * P), P
+
+
+@pytest.mark.parametrize("alpha", [20.0, 0.0, -50.0])   # unstable, integrator, stable [1/s]
+def test_design_joint_equals_the_scalar_closed_form(alpha):
+    """The package's design (ZOH + discrete LQR + pole analysis) on x' = alpha x + beta u:
+    the ZOH is a = e^(alpha T), b = beta (e^(alpha T) - 1) / alpha (b = beta T for
+    alpha = 0), K and the pole a - b K follow from the closed-form DARE. Two limits that do
+    not use the closed form: cheap control (r -> 0) is dead-beat, K -> a / b, pole -> 0;
+    expensive control (r -> oo) mirrors an unstable pole into the unit circle,
+    K -> (a - 1/a) / b, pole -> 1 / a, and leaves a stable plant nearly alone,
+    K -> a b q / (r (1 - a^2)). With x = b^2 P / r the DARE reads
+    x^2 + (1 - a^2 - e) x - e = 0, e = q b^2 / r, so the expensive limits hold to relative
+    order e / (a^2 - 1)^2 (1e-6 at r = 1e4, alpha = 20 /s) and the cheap one to order r."""
+    beta, T, q, r = 3.0, 1e-3, 2.0, 0.5
+    a = np.exp(alpha * T)
+    b = beta * T if alpha == 0 else beta * (a - 1) / alpha
+    K, _ = _scalar_dlqr(a, b, q, r)
+    g = lqr.design_joint(_scalar_plant(alpha, beta), [q], r, T)
+    assert g.K.shape == (1,)
+    assert g.K[0] == pytest.approx(K, rel=1e-9)
+    assert g.poles[0] == pytest.approx(a - b * K, rel=1e-9)
+    assert abs(g.poles[0]) < 1
+    cheap = lqr.design_joint(_scalar_plant(alpha, beta), [q], 1e-12, T)
+    assert cheap.K[0] == pytest.approx(a / b, rel=1e-6) and abs(cheap.poles[0]) < 1e-6
+    if alpha != 0:       # (an integrator's expensive limit is K -> 0 at a pole -> 1)
+        dear = lqr.design_joint(_scalar_plant(alpha, beta), [q], 1e4, T)
+        if a > 1:
+            assert dear.K[0] == pytest.approx((a - 1 / a) / b, rel=1e-5)
+            assert dear.poles[0] == pytest.approx(1 / a, rel=1e-5)
+        else:
+            assert dear.K[0] == pytest.approx(a * b * q / (1e4 * (1 - a**2)), rel=1e-3)
+            assert dear.poles[0] == pytest.approx(a, rel=1e-5)
 
 
 def test_s_plane_of_known_poles():
