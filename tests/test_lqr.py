@@ -223,6 +223,15 @@ def test_uniform_weights_stable_per_joint_diverge_coupled(arm, robot, control_cf
     assert chk.largest > 1.0
 
 
+def _settled_within_the_start(period: float) -> float:
+    """|z| per control period of a mode whose time constant is the default 1 s smooth start
+    (configs/default.yaml trajectory.ramp_time): the modes the controller acts on must decay
+    at least that fast, so that the start's transients are down by e^-3 when the steady-state
+    window opens 3 s in (ramp + one lap)."""
+    ramp_time = 1.0
+    return float(np.exp(-period / ramp_time))
+
+
 def test_largest_coupled_pole_is_the_aliased_wrist3_spring_mode(arm, robot, control_cfg, period, nsub,
                                                                 J_design):
     """With the default gains the slowest-decaying pole is wrist 3's spring mode: link 6
@@ -238,24 +247,15 @@ def test_largest_coupled_pole_is_the_aliased_wrist3_spring_mode(arm, robot, cont
     f_wrist = np.sqrt(4700 * (1 / 1e-4 + 1 / (100**2 * 0.091e-4))) / (2 * np.pi)
     alias = abs(f_wrist - 1000.0)
     assert np.all(np.abs(chk.worst_frequency - alias) < 0.1 * alias + 5)
-    assert 0.9999 < chk.largest < 1.0
-    assert chk.largest_controlled < 0.999
-
-
-def test_default_gains_have_margin(arm, robot, control_cfg, period, nsub,
-                                   J_design):
-    """Each joint's gain scaled by 1.5, or all of them by 1.3 or 0.5: still stable."""
-    c = control_cfg
-    g = lqr.design(joint_models(arm.drives, J_design), c.lqr_q, c.lqr_r, period,
-                   c.link_feedback)
-    K = lqr.gain_matrix(g)
-    st, t = _states(arm, robot)
-    for scale in (0.5, 1.3):
-        assert lqr.coupled_check(arm, K * scale, nsub, period, st, t).largest < 1.0, scale
-    for j in range(6):
-        Kj = K.copy()
-        Kj[j] *= 1.5
-        assert lqr.coupled_check(arm, Kj, nsub, period, st, t).largest < 1.0, j
+    assert chk.largest_controlled < chk.largest < 1.0
+    # Its physical damping: the reflected motor friction c = N^2 B_mw acts on the rotor,
+    # which takes the fraction J6 / (J6 + N^2 Jin) of the mode's kinetic energy, so the
+    # mode decays at sigma = c J6 / (2 N^2 Jin (J6 + N^2 Jin)) = 0.039 1/s and
+    # |z| = exp(-sigma T) = 0.99996 per period. The controller must not make it worse.
+    Jr, c6, J6 = 100**2 * 0.091e-4, 100**2 * 6.4e-4, 1e-4
+    z_physical = np.exp(-c6 * J6 / (2 * Jr * (J6 + Jr)) * period)
+    assert chk.largest <= z_physical
+    assert chk.largest_controlled < _settled_within_the_start(period)
 
 
 # ---- friction state: a joint whose rotor stands still ---------------------------------
@@ -350,8 +350,12 @@ def test_locked_variant_matches_the_true_friction_on_loop(moving, nsub, period):
     chk = _check_at(moving, [k], nsub, period)
     assert chk.locked[0].tolist() == [False] * 4 + [True, False]
     assert abs(chk.locked_frequency[0] - f_true) < 0.01 * f_true
-    # the coupling moves |z| away from 1 by ~1e-4: the check has it to 10 % of that
-    assert abs(chk.locked_mode[0] - z_true) < 0.1 * abs(z_true - 1) + 2e-6
+    # The coupling moves |z| away from 1 by ~6e-5 here: the growth rate ln|z| / T that the
+    # run prints (two significant digits) must be right to 1 %. The check linearises at the
+    # desired state, the true loop runs ~1e-4 rad off it (a relative change of the coupling
+    # of that order) and the central differences (eps = 1e-8) carry ~1e-8 round-off: both
+    # far below 1 % of 6e-5.
+    assert abs(chk.locked_mode[0] - z_true) < 0.01 * abs(z_true - 1)
     # the friction-free linearisation has no such undamped mode: it misses it
     free = lqr.coupled_check(arm, K, nsub, period, [(ff.q_des[k], ff.s_des[k], ff.dq_des[k],
                                                      ff.dq_w_des[k], ff.u_ff[k])], [0.0])
@@ -363,12 +367,36 @@ def test_default_design_stable_in_both_friction_states(moving, nsub, period):
     stuck, and the wrist-3 spring mode decays no slower than with the controller off."""
     chk = _check_at(moving, [900, 1500, 2100, 2700, 3300], nsub, period)
     assert chk.locked[:, 4].all()
-    assert chk.largest_controlled < 0.999
+    assert chk.largest_controlled < _settled_within_the_start(period)
     assert chk.wrist3_excess <= 0.0
     assert np.isfinite(chk.locked_mode).all()
     # with the controller off the arm itself is unstable (gravity on the flexible chain)
     off = _check_at(moving, [900, 1500, 2100, 2700, 3300], nsub, period, K=0 * moving[3])
     assert off.largest_controlled > 1.0
+
+
+#: gain scales of the README's margin claim: all gains by each of 0.5, 0.6, ..., 1.3
+ALL_GAINS_SCALES = np.round(np.arange(0.5, 1.31, 0.1), 2)
+#: and each single joint's gains by 1.5
+ONE_JOINT_SCALE = 1.5
+
+
+def test_default_gains_have_margin(moving, nsub, period):
+    """The margins the README states, checked by the run's own gate criterion (every mode
+    the controller acts on |z| < 1 in both friction states, the wrist-3 mode no worse than
+    with the controller off) at five poses along the default path: all gains scaled by
+    each of 0.5, 0.6, ..., 1.3, and each joint's gains alone by 1.5."""
+    K = moving[3]
+    ks = [900, 1500, 2100, 2700, 3300]
+    variants = [(f"all x {s:g}", K * s) for s in ALL_GAINS_SCALES]
+    for j in range(6):
+        Kj = K.copy()
+        Kj[j] *= ONE_JOINT_SCALE
+        variants.append((f"joint {j + 1} x {ONE_JOINT_SCALE:g}", Kj))
+    for name, Kv in variants:
+        chk = _check_at(moving, ks, nsub, period, K=Kv)
+        assert chk.largest_controlled < 1.0 and chk.wrist3_excess <= 0.0, (
+            name, chk.largest_controlled, chk.wrist3_excess)
 
 
 def test_feedback_false_does_not_trip_the_gate(moving):
