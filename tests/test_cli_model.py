@@ -48,7 +48,8 @@ def test_model_check_and_regenerate(tmp_path):
     assert res.returncode == 0 and out.read_text() == REPO_MODEL.read_text()
     out.write_text(out.read_text().replace('mass="8.393"', 'mass="8.4"'))
     res = run("model", "--check", "--out", str(out))
-    assert res.returncode == 1 and "ur5-hd model" in res.stdout
+    assert_clean_error(res, "out of date", "ur5-hd model")     # an error: exit 2
+    assert res.stdout == ""
 
 
 def test_info_prints_masses_and_frequencies():

@@ -172,11 +172,15 @@ def test_gl_choice(monkeypatch):
     assert gl.choose().backend == "" and "MUJOCO_GL" not in gl.os.environ
 
 
-def test_view_without_display(run_dir, monkeypatch, capsys):
+def test_view_without_display_is_an_error(run_dir, monkeypatch, capsys):
+    """The viewer cannot do what was asked without a display: one error line (exit 2, as
+    every error) that says to use ``render``; nothing on stdout."""
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    assert main(["view", "--run", str(run_dir)]) == 0
-    assert "no display" in capsys.readouterr().out
+    assert main(["view", "--run", str(run_dir)]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == "" and cap.err.count("\n") == 1
+    assert cap.err.startswith("error: no display") and "ur5-hd render --run" in cap.err
 
 
 def test_view_replays_the_run_poses(run_dir, monkeypatch):

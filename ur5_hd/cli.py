@@ -43,7 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", type=Path, default=None, help="robot YAML (default configs/ur5.yaml)")
     p.add_argument("--out", type=Path, default=None, help="MJCF file (default models/ur5.xml)")
     p.add_argument("--check", action="store_true",
-                   help="only check that the file is up to date (exit 1 if not)")
+                   help="only check that the file is up to date (an error, exit 2, if not)")
     p.set_defaults(handler="ur5_hd.cli:cmd_model")
 
     p = sub.add_parser("info", help="inspect the model: masses, gears, natural frequencies")
@@ -103,8 +103,10 @@ def cmd_model(args) -> int:
     if args.check:
         current = Path(out).read_text() if Path(out).exists() else ""
         if current != to_xml(robot):
-            print(f"{out} is out of date: run `ur5-hd model` to regenerate it")
-            return 1
+            from ur5_hd.errors import ModelError
+
+            raise ModelError(f"{out} is out of date with the model builder and the robot "
+                             "config: run `ur5-hd model` to regenerate it")
         print(f"{out} is up to date")
         return 0
     write_xml(out, robot)

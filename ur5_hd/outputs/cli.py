@@ -61,16 +61,16 @@ def _open_glfw(run_dir) -> None:
 
 def cli_view(args) -> int:
     """``ur5-hd view --run DIR``: replay the run in MuJoCo's interactive viewer (looping, real
-    time) with the desired path drawn; without a display, say so and exit 0; with a display
-    GLFW cannot open, a ViewerError (exit 2). The viewer uses GLFW whatever MUJOCO_GL says."""
+    time) with the desired path drawn. Without a display, or with one GLFW cannot open, a
+    ViewerError (exit 2) that says to use ``render``. The viewer uses GLFW whatever
+    MUJOCO_GL says."""
     from ur5_hd.outputs.run import load_run
 
     run = load_run(args.run)  # errors about the folder come first, display or not
     if not gl.has_display():
-        print("ur5-hd view: no display (neither DISPLAY nor WAYLAND_DISPLAY is set), so the "
-              "interactive viewer cannot open; use `ur5-hd render --run "
-              f"{args.run}` for a video instead")
-        return 0
+        raise ViewerError("no display (neither DISPLAY nor WAYLAND_DISPLAY is set), so the "
+                          "interactive viewer cannot open; use `ur5-hd render --run "
+                          f"{args.run}` for a video instead")
     import mujoco
 
     _open_glfw(args.run)
