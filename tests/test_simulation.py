@@ -112,6 +112,29 @@ def test_rerun_from_config_yaml_is_bit_identical(runs, tmp_path):
             assert np.array_equal(a[k], b[k]), k
 
 
+def test_readme_quotes_a_fresh_run(runs):
+    """The README's results rows of the default and inverse-dynamics schemes, its peak
+    torques and its coupled-check margins are what scripts/readme_tables.py writes from
+    these runs' metrics.json (regenerate: python scripts/readme_tables.py --simulate DIR
+    --write)."""
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    spec = importlib.util.spec_from_file_location("readme_tables",
+                                                  root / "scripts" / "readme_tables.py")
+    rt = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(rt)
+    have = rt.readme_blocks((root / "README.md").read_text())
+    report, inv = _metrics(runs["report"]), _metrics(runs["id"])
+    labels = {name: label for name, label, _ in rt.SCHEMES}
+    rows = have["results"].splitlines()
+    assert rt.results_row(labels["report"], report) in rows, have["results"]
+    assert rt.results_row(labels["inverse_dynamics"], inv) in rows, have["results"]
+    assert have["limits"] == rt.limits_sentence(report)
+    assert have["margins"] == rt.margins_sentence(report)
+
+
 def test_existing_folder_needs_overwrite(runs):
     with pytest.raises(OutputExistsError):
         run_folder(load_scenario(), runs["report"], quiet=True, plots=False)

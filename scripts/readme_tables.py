@@ -1,0 +1,162 @@
+#!/usr/bin/env python
+"""The README's measured results, written from runs instead of by hand.
+
+Runs the README's schemes with ``ur5-hd simulate --no-plots`` (or reads run folders written
+before) and prints, from each run's ``metrics.json``, the blocks of README.md that quote
+them: the results table of the default scenario, the peak torques and speeds against the
+gear and UR5 limits, and the coupled check's margins. ``--write`` puts them into README.md
+between its ``<!-- readme_tables:NAME -->`` ... ``<!-- /readme_tables:NAME -->`` markers;
+tests/test_readme.py checks that README.md holds what a fresh run gives.
+
+    python scripts/readme_tables.py --simulate runs/readme [--write]   # run, then print
+    python scripts/readme_tables.py runs/readme [--write]              # from those folders
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+#: (folder name, label in the table, --set overrides) of each scheme in the results table
+SCHEMES = (
+    ("report", "report scheme (default)", []),
+    ("nonlinear", "`control.torsion=nonlinear`", ["control.torsion=nonlinear"]),
+    ("inverse_dynamics", "`control.feedforward=inverse_dynamics` (friction on, compensated)",
+     ["control.feedforward=inverse_dynamics"]),
+    ("least_squares", "`identification.inertia_source=least_squares`",
+     ["identification.inertia_source=least_squares"]),
+    ("abrupt", "`trajectory.start=abrupt` (the report's start)", ["trajectory.start=abrupt"]),
+)
+
+
+def simulate(base: Path, overwrite: bool = False) -> None:
+    """Run every scheme into ``base/<name>`` with ``ur5-hd simulate --no-plots --quiet``."""
+    from ur5_hd.cli import main
+
+    for name, _, sets in SCHEMES:
+        argv = ["simulate", "--no-plots", "--quiet", "--out", str(base / name)]
+        argv += ["--overwrite"] if overwrite else []
+        for s in sets:
+            argv += ["--set", s]
+        if main(argv) != 0:
+            raise SystemExit(f"ur5-hd {' '.join(argv)} failed")
+
+
+def load(base: Path) -> dict[str, dict]:
+    """metrics.json of every scheme's folder under ``base``, by scheme name."""
+    return {name: json.loads((base / name / "metrics.json").read_text())
+            for name, _, _ in SCHEMES}
+
+
+def _g(x: float, digits: int = 3) -> str:
+    """``digits`` significant digits, trailing zeros kept (0.370, 0.00580, 27.9)."""
+    return f"{x:#.{digits}g}".rstrip(".")
+
+
+def results_table(metrics: dict[str, dict]) -> str:
+    """The results table: steady-state and whole-run workspace errors [mm], orientation
+    [mrad] and per-joint steady-state RMS errors [mrad] of every scheme."""
+    lines = ["| scheme (`--set ...`) | workspace error, steady state max / RMS [mm] | whole run "
+             "max [mm] | orientation max [mrad] | joint RMS, steady state [mrad] j1 ... j6 |",
+             "|---|---|---|---|---|"]
+    lines += [results_row(label, metrics[name]) for name, label, _ in SCHEMES]
+    return "\n".join(lines)
+
+
+def results_row(label: str, m: dict) -> str:
+    """One row of the results table from one run's metrics."""
+    ss, whole = m["steady_state"], m["whole_run"]
+    joint = " ".join(_g(1e3 * x) for x in ss["joint_error_rad"]["rms"])
+    return (f"| {label} | **{_g(ss['position_error_mm']['max'])}** / "
+            f"{_g(ss['position_error_mm']['rms'])} | {_g(whole['position_error_mm']['max'])} | "
+            f"{_g(ss['orientation_error_mrad']['max'])} | {joint} |")
+
+
+def limits_sentence(m: dict) -> str:
+    """Peak flexspline torques and input speeds of one run against the gear limits."""
+    lim = m["limits"]
+    peak = lim["flexspline_torque_peak_Nm"]
+    tr = lim["repeated_peak_torque_TR_Nm"]
+    speed, vmax = lim["input_speed_peak_rad_s"], lim["max_input_speed_rad_s"]
+    joint_t, joint_t_max = peak, lim["joint_torque_limit_Nm"]
+    dq, dq_max = lim["joint_speed_peak_rad_s"], lim["joint_speed_limit_rad_s"]
+    exceeded = any(p > t for p, t in zip(peak, tr)) or any(
+        v > w for v, w in zip(speed, vmax)) or any(
+        p > t for p, t in zip(joint_t, joint_t_max)) or any(v > w for v, w in zip(dq, dq_max))
+    k = max(range(len(speed)), key=lambda i: speed[i])
+    head = "A gear or UR5 limit is exceeded" if exceeded else "No gear or UR5 limit is exceeded"
+    return (f"{head} (peak flexspline torques {' / '.join(_g(x) for x in peak)} Nm against "
+            f"TR {' / '.join(f'{x:g}' for x in sorted(set(tr), reverse=True))} Nm; peak motor "
+            f"speed {speed[k]:.0f} rad/s on joint {k + 1} against its {vmax[k]:.0f} rad/s).")
+
+
+def margins_sentence(m: dict) -> str:
+    """The coupled check's largest controlled mode and the wrist-3 mode of one run."""
+    c = m["controller"]["coupled_check"]
+    w = c["wrist3_spring_mode"]
+    return (f"largest controlled mode |z| = {c['largest_pole_magnitude_without_wrist3_spring_mode']:.4f}; "
+            f"wrist-3 mode {max(w['closed_loop']):.6f} ({max(w['open_loop']):.6f} with the "
+            "controller off)")
+
+
+def blocks(metrics: dict[str, dict]) -> dict[str, str]:
+    """Every README block, by marker name."""
+    report = metrics["report"]
+    return {"results": results_table(metrics), "limits": limits_sentence(report),
+            "margins": margins_sentence(report)}
+
+
+def _pattern(name: str) -> re.Pattern:
+    return re.compile(rf"(<!-- readme_tables:{name} -->)(.*?)(<!-- /readme_tables:{name} -->)",
+                      re.S)
+
+
+def readme_blocks(text: str) -> dict[str, str]:
+    """The text between each pair of markers in ``text`` (stripped), by marker name."""
+    out = {}
+    for name in ("results", "limits", "margins"):
+        found = _pattern(name).search(text)
+        out[name] = found.group(2).strip() if found else None
+    return out
+
+
+def replace_blocks(text: str, new: dict[str, str]) -> str:
+    """``text`` with each marked block replaced by ``new[name]``."""
+    for name, body in new.items():
+        inline = "\n" not in body
+        sep = "" if inline else "\n"
+        text, n = _pattern(name).subn(lambda mt: f"{mt.group(1)}{sep}{body}{sep}{mt.group(3)}",
+                                      text)
+        if n != 1:
+            raise SystemExit(f"README.md has {n} '<!-- readme_tables:{name} -->' blocks, not 1")
+    return text
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("runs", type=Path, nargs="?", help="folder holding one run per scheme")
+    ap.add_argument("--simulate", type=Path, metavar="DIR",
+                    help="run the schemes into DIR first (ur5-hd simulate --no-plots)")
+    ap.add_argument("--overwrite", action="store_true", help="with --simulate: replace runs")
+    ap.add_argument("--write", action="store_true", help="write the blocks into README.md")
+    args = ap.parse_args()
+    base = args.simulate or args.runs
+    if base is None:
+        ap.error("give a runs folder or --simulate DIR")
+    if args.simulate:
+        simulate(args.simulate, args.overwrite)
+    new = blocks(load(base))
+    for name, body in new.items():
+        print(f"<!-- readme_tables:{name} -->\n{body}\n")
+    if args.write:
+        README.write_text(replace_blocks(README.read_text(), new))
+        print(f"wrote {README}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
