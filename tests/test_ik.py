@@ -353,34 +353,61 @@ def _fd_weights(offsets, order):
 
 
 def test_higher_derivatives_match_closed_form_phase_derivatives(abrupt):
-    """At constant phase speed pi, d^k q/dt^k = Q^(k)(phi) pi^k. Q' = J^-1 p'(phi) is
-    evaluated on the closed-form IK (no mink) at phi + j h, and Q'', Q''', Q'''' are its
-    8th/8th/6th-order central differences in phase (h = 0.005 rad, far coarser than the
-    1 ms samples, so round-off stays below 1e-8)."""
+    """At constant phase speed w = pi, d^k q/dt^k = Q^(k)(phi) w^k. Q' = J^-1 p'(phi) is
+    evaluated on the closed-form IK (no mink) at phi + j h; its 8th-order central
+    differences in phase (h = 0.005 rad) are the reference for the second to fourth phase
+    derivatives, and the 10th-order ones measure the reference's own error.
+
+    The package's error bound, derived: mink stops once the flange residual is below
+    ik.position_tolerance, so each IK sample of the spectral lap is off by up to
+    eps = tol / sigma_min [rad] (sigma_min: smallest singular value of J along the path),
+    and so is Q' = J^-1 p' to first order. That noise, spread over the N = ik.spectral_samples
+    grid, gives each one-sided Fourier coefficient an error of 2 eps / sqrt(N); the series
+    keeps the K harmonics above 10 x the noise floor eps / sqrt(N) (K read off the
+    closed-form spectrum of Q'), and differentiating m more times multiplies harmonic k
+    by k^m: the error of the (m+1)-th phase derivative is 2 eps / sqrt(N) sqrt(sum k^2m),
+    k = 1 .. K."""
     sc, traj = abrupt
     c = sc.config.trajectory
     dh = sc.robot.dh
     rigid = Rigid(sc.robot)
     rot = tr.orientation(c)
-    h, offsets = 0.005, np.arange(-4, 5)
-    weights = [_fd_weights(offsets, k) / h ** k for k in (1, 2, 3)]
     w = c.angular_velocity
-    worst = np.zeros(3)
-    scale = np.array([np.abs(d).max() for d in (traj.ddq, traj.d3q, traj.d4q)])
+
+    def q_prime(phi, near):
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = rot, tr.ellipse_position(c, phi)
+        q = nearest(dh.d, dh.a, dh.alpha, T, near)
+        twist = np.zeros(6)
+        twist[:3] = tr.ellipse_position(c, phi, 1)
+        return np.linalg.solve(rigid.jacobian(q), twist), q
+
+    h = 0.005
+    stencils = [(off, [_fd_weights(off, k) / h ** k for k in (1, 2, 3)])
+                for off in (np.arange(-4, 5), np.arange(-5, 6))]
+    worst, ref_err = np.zeros(3), np.zeros(3)
     for k in range(0, len(traj.t), 50):
         phi = tr.phase(c, traj.t[k:k + 1]).phi[0]
-        dQ = []
-        for j in offsets:
-            T = np.eye(4)
-            T[:3, :3], T[:3, 3] = rot, tr.ellipse_position(c, phi + j * h)
-            q = nearest(dh.d, dh.a, dh.alpha, T, traj.q[k])
-            twist = np.zeros(6)
-            twist[:3] = tr.ellipse_position(c, phi + j * h, 1)
-            dQ.append(np.linalg.solve(rigid.jacobian(q), twist))
-        dQ = np.array(dQ)
-        ref = [wt @ dQ * w ** (i + 2) for i, wt in enumerate(weights)]
+        refs = []
+        for offsets, weights in stencils:
+            dQ = np.array([q_prime(phi + j * h, traj.q[k])[0] for j in offsets])
+            refs.append([wt @ dQ for wt in weights])          # phase derivatives 2..4
         for i, got in enumerate((traj.ddq[k], traj.d3q[k], traj.d4q[k])):
-            worst[i] = max(worst[i], np.abs(got - ref[i]).max())
-    # spectral truncation leaves ~1e-7 of the peak in d4q; keeping the IK's noise
-    # harmonics (the previous, unfiltered series) gave 8e-7 to 6e-4
-    assert np.all(worst < 5e-7 * scale), (worst / scale)
+            worst[i] = max(worst[i], np.abs(got / w ** (i + 2) - refs[0][i]).max())
+            ref_err[i] = max(ref_err[i], np.abs(refs[0][i] - refs[1][i]).max())
+    # the bound
+    N = sc.config.ik.spectral_samples
+    sigma_min = min(np.linalg.svd(rigid.jacobian(q), compute_uv=False)[-1] for q in traj.q)
+    eps = sc.config.ik.position_tolerance / sigma_min
+    phis = tr.phase(c, traj.t[:1]).phi[0] + 2 * np.pi * np.arange(N) / N
+    near, lap = traj.q[0], []
+    for phi in phis:
+        qp, near = q_prime(phi, near)
+        lap.append(qp)
+    C = 2 * np.abs(np.fft.rfft(np.array(lap), axis=0) / N).max(axis=1)
+    K = int(np.nonzero(C > 10 * eps / np.sqrt(N))[0].max())
+    kk = np.arange(1, K + 1, dtype=float)
+    bound = np.array([2 * eps / np.sqrt(N) * np.sqrt(np.sum(kk ** (2 * m))) for m in (1, 2, 3)])
+    assert 5 < K < N // 2, K
+    assert np.all(worst < bound + ref_err), (worst, bound, ref_err)
+    assert np.all(ref_err < 0.1 * bound), (ref_err, bound)       # the reference is sharp
