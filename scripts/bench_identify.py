@@ -1,5 +1,5 @@
-"""Benchmark of ``ur5-hd identify`` (issue 4 speed targets: both experiments < 10 s, a cached
-rerun < 1 s).
+"""Benchmark of ``ur5-hd identify`` (targets: both experiments < 10 s, a cached rerun
+< 1 s).
 
 Prints medians over ``--repeat`` runs of
 

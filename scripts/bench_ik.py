@@ -1,5 +1,5 @@
-"""Benchmark of the trajectory IK (issue 3 speed target: one 2000-sample lap from cold in
-under 1.5 s).
+"""Benchmark of the trajectory IK (target: one 2000-sample lap from cold in under
+1.5 s).
 
 A cold solve builds the rigid model and mink problem, solves every sample of one lap at
 full speed (``start: abrupt``, ``laps: 1``: 2001 samples of 1 ms), solves the spectral lap

@@ -1,4 +1,4 @@
-"""Cost of one physics step of the full flexible model (issue 2, "Speed").
+"""Cost of one physics step of the full flexible model.
 
 Prints the median over repeated runs of:
 
@@ -12,7 +12,8 @@ Prints the median over repeated runs of:
   physics step;
 * ``c_loop``   -- ``mj_step(m, d, nstep=20)`` (MuJoCo's own loop), per physics step;
 
-and the ratios measured in the same run. Target of the issue: callback / bare < 2.0.
+and the ratios measured in the same run. Target: callback / bare < 2.0 (the exact-curve
+callback may at most double the cost of a step).
 
 Run: ``/work/venv/bin/python scripts/bench_model.py [--repeats 7] [--steps 4000]``
 """
@@ -93,7 +94,7 @@ def main() -> None:
     for k in res:
         print(f"  {k:9s} median {med[k] * 1e6:7.2f} us/step   ratio to bare {ratios[k]:.2f}")
     verdict = "meets" if ratios["callback"] < 2.0 else "misses"
-    print(f"callback/bare = {ratios['callback']:.2f} ({verdict} the issue's target < 2.0); "
+    print(f"callback/bare = {ratios['callback']:.2f} ({verdict} the target < 2.0); "
           f"native Arm.step(20)/bare = {ratios['native']:.2f}")
 
 

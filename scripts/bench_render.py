@@ -1,4 +1,5 @@
-"""Rendering speed of the run video (issue 6 target: >= 60 frames/s at 640x480).
+"""Rendering speed of the run video (target: >= 60 frames/s at 640x480, i.e. a 30 fps video
+renders in at most half its duration).
 
 Usage: python scripts/bench_render.py [RUN_DIR] [--size 640x480] [--repeat 5]
 

@@ -1,4 +1,4 @@
-"""Convergence study behind the default physics timestep and integrator (issue 2).
+"""Convergence study behind the default physics timestep and integrator.
 
 For each integrator (Euler = MuJoCo's semi-implicit Euler, implicitfast, RK4, discrete) and
 timestep dt it measures
@@ -14,7 +14,8 @@ timestep dt it measures
 
 and reports, for each dt, the change when dt is halved: max over modes of |f(dt)/f(dt/2) - 1|
 and max over joints of max_t |x_dt - x_dt/2| / (range of x_dt/2) for x = q and x = s. The
-criterion of the issue: every change < 0.5 %. It also prints the wall time per simulated
+criterion: every change < 0.5 % (a timestep passes when halving it no longer changes
+what a user reads). It also prints the wall time per simulated
 second of (b) (median of --repeats runs) so that the cheapest passing choice can be read off.
 
 Run: ``/work/venv/bin/python scripts/timestep_study.py [--quick] [--repeats 3]``

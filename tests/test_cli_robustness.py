@@ -68,7 +68,7 @@ def run_dir(tmp_path_factory) -> Path:
     return write_fake_run(tmp_path_factory.mktemp("fake") / "run")
 
 
-# ---- #1 the marker: --overwrite deletes only ur5-hd folders -------------------------------
+# ---- the marker: --overwrite deletes only ur5-hd folders -------------------------------
 
 def test_overwrite_refuses_a_user_folder(tmp_path):
     user = _user_folder(tmp_path / "ow")
@@ -139,7 +139,7 @@ def test_cli_ik_writes_a_marked_timestamped_folder_and_reruns_into_it(tmp_path, 
     assert io.output_kind(out) == "ik" and (out / "trajectory.npz").is_file()
 
 
-# ---- #2 OS errors: one line, checked before computing ----------------------------------
+# ---- OS errors: one line, checked before computing ----------------------------------
 
 def test_output_under_a_file_fails_before_computing(tmp_path, monkeypatch, capsys):
     from ur5_hd import ik, simulation
@@ -183,7 +183,7 @@ def test_cache_pointing_at_a_file_is_a_clear_error_before_computing(tmp_path, mo
     assert "--no-cache" in err and not (tmp_path / "ik").exists()
 
 
-# ---- #4 MUJOCO_GL matters only where rendering happens ---------------------------------
+# ---- MUJOCO_GL matters only where rendering happens ---------------------------------
 
 def test_importing_the_package_leaves_the_environment_alone(tmp_path):
     code = ("import os; before = dict(os.environ); import ur5_hd, ur5_hd.cli, "
@@ -231,7 +231,7 @@ def test_a_bad_mujoco_gl_breaks_only_rendering(tmp_path, run_dir):
                  MUJOCO_GL=value)
         assert r.returncode == 2 and r.stderr.startswith(f"error: MUJOCO_GL={value}"), r.stderr
         assert not out.exists()
-    if not gl._can_load(gl.OSMESA_LIBS):  # osmesa without its library: the reviewer's case
+    if not gl._can_load(gl.OSMESA_LIBS):  # MUJOCO_GL=osmesa on a machine without libOSMesa
         r = _cli(["render", "--run", str(run_dir), "--quiet"], tmp_path, MUJOCO_GL="osmesa")
         assert r.returncode == 2 and r.stderr.count("\n") == 1 and "OSMesa" in r.stderr
 
@@ -250,7 +250,7 @@ def test_simulate_without_rendering_ignores_a_bad_mujoco_gl(tmp_path):
     assert io.output_kind(out) == "run" and not (out / "stale.txt").exists()
 
 
-# ---- #10 identify: one folder for both experiments -------------------------------------
+# ---- identify: one folder for both experiments -------------------------------------
 
 def test_identify_experiments_share_their_folder(tmp_path, monkeypatch, capsys):
     from ur5_hd.identification import gravity, inertia
@@ -298,7 +298,7 @@ def test_identify_default_folder_is_per_scenario():
     assert default_out(load_scenario().config) == Path("runs") / "identify-default"
 
 
-# ---- #11 config messages -------------------------------------------------------------
+# ---- config messages -------------------------------------------------------------
 
 def test_set_errors_name_the_set_item_file_errors_the_file(tmp_path):
     with pytest.raises(ConfigError) as exc:
@@ -371,7 +371,7 @@ def test_render_size_is_reported_as_given(run_dir, capsys):
     assert "got '0x0'" in capsys.readouterr().err
 
 
-# ---- #12 the viewer on a display that is not there -----------------------------------
+# ---- the viewer on a display that is not there -----------------------------------
 
 def test_view_on_a_dead_display_is_one_error_line(tmp_path, run_dir):
     r = _cli(["view", "--run", str(run_dir)], tmp_path, DISPLAY=":4242")

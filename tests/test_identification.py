@@ -1,4 +1,4 @@
-"""Identification experiments (issue 4): inertia (seed section 4, Table 3) and gravity
+"""Identification experiments: inertia (seed section 4, Table 3) and gravity
 (seed section 6.2). Every comparison is against an exact or independent value: MuJoCo's
 link-side mass matrix, a recursive Newton-Euler written from the seed's tables
 (tests/rne_reference.py, with the numbers typed in below), or a hand computation."""

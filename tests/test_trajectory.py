@@ -74,7 +74,7 @@ def test_abrupt_phase_is_the_reports_constant_speed(cfg):
 def test_sampling_is_start_plus_laps(cfg):
     t = tr.sample_times(cfg)
     np.testing.assert_allclose(np.diff(t), 1e-3, rtol=0, atol=1e-15)
-    # issue 3: the start followed by two full laps at speed (a lap every 2 s)
+    # the start followed by two full laps at speed (a lap every 2 s: pi rad/s)
     assert t[0] == 0.0 and t[-1] == pytest.approx(cfg.ramp_time + 2 * 2.0)
     ph = tr.phase(cfg, t)
     assert ph.phi[-1] - ph.phi[0] == pytest.approx(np.pi * cfg.ramp_time / 2 + 4 * np.pi, abs=1e-9)
