@@ -46,7 +46,10 @@ def test_zoh_equals_the_integral_of_the_matrix_exponential(robot):
 def test_single_drive_step_response_matches_the_linear_model(robot, variant):
     """Joint 1's drive on a fixed base with a 1.5 kg m^2 load, Coulomb friction and gravity
     off: a 0.02 Nm motor-torque step keeps the torsion in the K1 region; link angle and
-    torsion follow the exact solution of x' = A x + B u within 2 % of their peaks."""
+    torsion follow the exact solution of x' = A x + B u to within omega h of their peaks:
+    MuJoCo's semi-implicit Euler is first order, its positions lag the exact flow by about
+    half a step of the velocity, i.e. by omega h / 2 of the oscillating part, omega the
+    drive's spring mode sqrt(K1 (1/J + 1/(N^2 Jin))) and h the physics step."""
     rb = variant(robot, coulomb=False, gravity=False)
     J = 1.5
     arm = Arm(build_drive_rig(rb, 0, J), rb)
@@ -66,6 +69,7 @@ def test_single_drive_step_response_matches_the_linear_model(robot, variant):
         lin.append([x[0], x[2], x[0] / m.N - x[2]])
     sim, lin = np.array(sim), np.array(lin)
     assert np.abs(sim[:, 2]).max() < arm.curves[0].phi1      # stayed in the K1 region
+    omega = np.sqrt(1.6e4 * (1 / J + 1 / (100**2 * 0.404e-4)))     # HFUS-20: K1, Jin, N
     for col in range(3):
         err = np.abs(sim[:, col] - lin[:, col]).max() / np.abs(lin[:, col]).max()
-        assert err < 0.02, (col, err)
+        assert err < omega * dt, (col, err, omega * dt)
