@@ -165,13 +165,16 @@ def test_cli_errors_without_traceback(capsys, tmp_path):
     assert not (tmp_path / "x").exists()
 
 
-def test_halving_the_timestep_changes_the_error_by_less_than_2_percent(runs, tmp_path):
+def test_halving_the_timestep_changes_the_error_by_less_than_half_a_percent(runs, tmp_path):
+    """The default 50 us step is converged in the quantity users read: halving it changes
+    the steady-state workspace error (max and RMS) by less than the convergence criterion
+    of scripts/timestep_study.py, 0.5 %."""
     sc = load_scenario(None, ["robot.physics.timestep=2.5e-5"])
     half = run_folder(sc, tmp_path / "half", quiet=True, plots=False)
     a = _metrics(runs["report"])["steady_state"]["position_error_mm"]
     b = _metrics(half)["steady_state"]["position_error_mm"]
     for k in ("max", "rms"):
-        assert abs(b[k] - a[k]) < 0.02 * a[k], (k, a[k], b[k])
+        assert abs(b[k] - a[k]) < 0.005 * a[k], (k, a[k], b[k])
 
 
 def test_rotation_angle_closed_form():
