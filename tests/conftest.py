@@ -11,8 +11,8 @@ resetting the data; a test that passes on such a run has not tested the physics.
 installs a process-wide ``mju_user_warning`` hook that collects every message and fails
 the test at teardown if any arrived. A test that provokes a warning on purpose (a divergence
 test) carries ``@pytest.mark.mujoco_warning`` and asserts the message itself through the
-``mujoco_warnings`` fixture. Subprocess runs of the CLI are outside the hook; their tests
-read stderr.
+``mujoco_warnings`` fixture. A CLI run in a subprocess is outside the hook; there MuJoCo's
+own handler prints ``WARNING: ...`` to stderr, which :func:`no_mujoco_warning` checks.
 
 The whole session uses its own cache folder (``UR5_HD_CACHE``, set before ur5_hd is
 imported, removed at exit): the user's cache is never read nor written by the tests, and
@@ -65,6 +65,13 @@ def _fail_on_mujoco_warning(request):
                     + " | ".join(caught[:5])
                     + " (mark the test @pytest.mark.mujoco_warning if it provokes this on "
                       "purpose, and assert the message)", pytrace=False)
+
+
+def no_mujoco_warning(res):
+    """``res`` (a finished ``subprocess.run`` of the CLI), after checking that MuJoCo did not
+    warn in that process (its default handler prints ``WARNING: <message>`` to stderr)."""
+    assert "WARNING: " not in res.stderr, res.stderr
+    return res
 
 
 @pytest.fixture

@@ -18,8 +18,11 @@ REPO = REPO_MODEL.parent.parent
 
 
 def run(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "ur5_hd.cli", *args], capture_output=True,
-                          text=True, cwd=REPO, timeout=120)
+    from conftest import no_mujoco_warning
+
+    return no_mujoco_warning(subprocess.run([sys.executable, "-m", "ur5_hd.cli", *args],
+                                            capture_output=True, text=True, cwd=REPO,
+                                            timeout=120))
 
 
 def run_inprocess(capsys, *args: str) -> subprocess.CompletedProcess:

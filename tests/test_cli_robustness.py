@@ -59,8 +59,9 @@ def _env(**changes) -> dict:
 
 
 def _cli(args, cwd, **env) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "ur5_hd.cli", *args], cwd=cwd,
-                          env=_env(**env), capture_output=True, text=True, timeout=300)
+    return conftest.no_mujoco_warning(subprocess.run(
+        [sys.executable, "-m", "ur5_hd.cli", *args], cwd=cwd, env=_env(**env),
+        capture_output=True, text=True, timeout=300))
 
 
 @pytest.fixture(scope="module")
