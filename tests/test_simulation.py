@@ -112,6 +112,29 @@ def test_rerun_from_config_yaml_is_bit_identical(runs, tmp_path):
             assert np.array_equal(a[k], b[k]), k
 
 
+def test_readme_quotes_a_fresh_run(runs):
+    """The README's results rows of the default and inverse-dynamics schemes, its peak
+    torques and its coupled-check margins are what scripts/readme_tables.py writes from
+    these runs' metrics.json (regenerate: python scripts/readme_tables.py --simulate DIR
+    --write)."""
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    spec = importlib.util.spec_from_file_location("readme_tables",
+                                                  root / "scripts" / "readme_tables.py")
+    rt = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(rt)
+    have = rt.readme_blocks((root / "README.md").read_text())
+    report, inv = _metrics(runs["report"]), _metrics(runs["id"])
+    labels = {name: label for name, label, _ in rt.SCHEMES}
+    rows = have["results"].splitlines()
+    assert rt.results_row(labels["report"], report) in rows, have["results"]
+    assert rt.results_row(labels["inverse_dynamics"], inv) in rows, have["results"]
+    assert have["limits"] == rt.limits_sentence(report)
+    assert have["margins"] == rt.margins_sentence(report)
+
+
 def test_existing_folder_needs_overwrite(runs):
     with pytest.raises(OutputExistsError):
         run_folder(load_scenario(), runs["report"], quiet=True, plots=False)
@@ -142,13 +165,16 @@ def test_cli_errors_without_traceback(capsys, tmp_path):
     assert not (tmp_path / "x").exists()
 
 
-def test_halving_the_timestep_changes_the_error_by_less_than_2_percent(runs, tmp_path):
+def test_halving_the_timestep_changes_the_error_by_less_than_half_a_percent(runs, tmp_path):
+    """The default 50 us step is converged in the quantity users read: halving it changes
+    the steady-state workspace error (max and RMS) by less than the convergence criterion
+    of scripts/timestep_study.py, 0.5 %."""
     sc = load_scenario(None, ["robot.physics.timestep=2.5e-5"])
     half = run_folder(sc, tmp_path / "half", quiet=True, plots=False)
     a = _metrics(runs["report"])["steady_state"]["position_error_mm"]
     b = _metrics(half)["steady_state"]["position_error_mm"]
     for k in ("max", "rms"):
-        assert abs(b[k] - a[k]) < 0.02 * a[k], (k, a[k], b[k])
+        assert abs(b[k] - a[k]) < 0.005 * a[k], (k, a[k], b[k])
 
 
 def test_rotation_angle_closed_form():
@@ -270,9 +296,20 @@ def test_end_to_end_short_run_writes_figures_report_and_video(tmp_path, capsys):
     why = [w for w in m["warnings"] if "no steady-state statistics" in w]
     assert len(why) == 1 and "shorter than one lap" in why[0]
     assert "warning: " + why[0] in cap.out
-    # identified inertias that are not positive: one warning listing all of them, printed once
+    # Identified inertias that are not positive: one warning listing all of them, printed
+    # once. Which joints they are follows independently from the protocol's coupling bias,
+    # T_k / ddq_k = M_kk + sum_{j!=k} M_kj a_j / a_k averaged over the slope combinations a,
+    # with the Newton-Euler mass matrix from the seed's tables at the identification pose.
+    from rne_reference import mass_matrix
+    from test_identification import DH, LINKS
+
+    ident = load_scenario().config.identification
+    M = mass_matrix(DH, LINKS, ident.q0)
+    a = np.array(ident.slopes)
+    predicted = np.mean([[M[k] @ row / row[k] for k in range(6)] for row in a], axis=0)
+    bad = [i + 1 for i in np.flatnonzero(predicted <= 0)]
     J = np.array(m["controller"]["J_identified_kg_m2"])
-    bad = [i + 1 for i in np.flatnonzero(J <= 0)]
+    np.testing.assert_array_equal(np.sign(J), np.sign(predicted))
     assert m["controller"]["J_magnitude_fallback_joints"] == bad
     notes = [w for w in m["warnings"] if "not positive" in w]
     assert len(notes) == (1 if bad else 0)

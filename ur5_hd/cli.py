@@ -44,7 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", type=Path, default=None, help="robot YAML (default configs/ur5.yaml)")
     p.add_argument("--out", type=Path, default=None, help="MJCF file (default models/ur5.xml)")
     p.add_argument("--check", action="store_true",
-                   help="only check that the file is up to date (exit 1 if not)")
+                   help="only check that the file is up to date (an error, exit 2, if not)")
     p.set_defaults(handler="ur5_hd.commands.model:cli_model")
 
     p = sub.add_parser("schema", help="JSON Schema of a config file, for editors "
