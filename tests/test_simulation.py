@@ -296,10 +296,11 @@ def test_end_to_end_short_run_writes_figures_report_and_video(tmp_path, capsys):
     why = [w for w in m["warnings"] if "no steady-state statistics" in w]
     assert len(why) == 1 and "shorter than one lap" in why[0]
     assert "warning: " + why[0] in cap.out
-    # Identified inertias that are not positive: one warning listing all of them, printed
-    # once. Which joints they are follows independently from the protocol's coupling bias,
+    # The protocol records magnitudes |T_k / ddq_k|, as the report's Table 3 does. Which raw
+    # ratios are negative follows independently from the protocol's coupling bias,
     # T_k / ddq_k = M_kk + sum_{j!=k} M_kj a_j / a_k averaged over the slope combinations a,
-    # with the Newton-Euler mass matrix from the seed's tables at the identification pose.
+    # with the Newton-Euler mass matrix from the seed's tables at the identification pose:
+    # those joints are recorded as the magnitude of that bias, with no fallback warning.
     from rne_reference import mass_matrix
     from test_identification import DH, LINKS
 
@@ -307,15 +308,12 @@ def test_end_to_end_short_run_writes_figures_report_and_video(tmp_path, capsys):
     M = mass_matrix(DH, LINKS, ident.q0)
     a = np.array(ident.slopes)
     predicted = np.mean([[M[k] @ row / row[k] for k in range(6)] for row in a], axis=0)
-    bad = [i + 1 for i in np.flatnonzero(predicted <= 0)]
+    assert list(np.flatnonzero(predicted <= 0) + 1) == [5]
     J = np.array(m["controller"]["J_identified_kg_m2"])
-    np.testing.assert_array_equal(np.sign(J), np.sign(predicted))
-    assert m["controller"]["J_magnitude_fallback_joints"] == bad
-    notes = [w for w in m["warnings"] if "not positive" in w]
-    assert len(notes) == (1 if bad else 0)
-    assert cap.out.count("not positive") + cap.err.count("not positive") == len(notes)
-    for j in bad:
-        assert f"J_{j} = " in notes[0]
+    assert (J > 0).all()
+    assert m["controller"]["J_magnitude_fallback_joints"] == []
+    assert not [w for w in m["warnings"] if "not positive" in w]
+    assert "not positive" not in cap.out + cap.err
     np.testing.assert_allclose(m["controller"]["J_design_kg_m2"], np.abs(J), rtol=0)
     gen = imageio_ffmpeg.read_frames(str(out / "video.mp4"))
     meta = next(gen)
