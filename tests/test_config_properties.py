@@ -168,25 +168,27 @@ def _check(load, raw) -> None:
             event("loads")
 
 
-@CASES
-@given(st.data())
-def test_mutated_robot_file_loads_or_names_the_key(data):
-    raw = copy.deepcopy(ROBOT)
+def _mutated(data, base: dict) -> dict:
+    """A deep copy of ``base`` with one to three random mutations."""
+    raw = copy.deepcopy(base)
     for _ in range(data.draw(st.integers(1, 3), label="mutations")):
         if not _paths(raw):
             break
         _mutate(data, raw)
+    return raw
+
+
+@CASES
+@given(st.data())
+def test_mutated_robot_file_loads_or_names_the_key(data):
+    raw = _mutated(data, ROBOT)
     _check(lambda: load_robot("mutated.yaml", data=copy.deepcopy(raw)), raw)
 
 
 @CASES
 @given(st.data())
 def test_mutated_scenario_file_loads_or_names_the_key(data):
-    raw = copy.deepcopy(SCENARIO)
-    for _ in range(data.draw(st.integers(1, 3), label="mutations")):
-        if not _paths(raw):
-            break
-        _mutate(data, raw)
+    raw = _mutated(data, SCENARIO)
     _check(lambda: load_scenario("mutated.yaml", raw=copy.deepcopy(raw)), raw)
 
 
