@@ -106,6 +106,7 @@ def main() -> None:
     for key in ("callback", "full"):
         verdict = "meets" if ratios[key] < 2.0 else "misses"
         print(f"{key}/bare = {ratios[key]:.2f} ({verdict} the target < 2.0)")
+    print(f"native Arm.step(20)/bare = {ratios['native']:.2f}")
 
 
 if __name__ == "__main__":

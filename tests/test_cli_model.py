@@ -18,8 +18,11 @@ REPO = REPO_MODEL.parent.parent
 
 
 def run(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "ur5_hd.cli", *args], capture_output=True,
-                          text=True, cwd=REPO, timeout=120)
+    from conftest import no_mujoco_warning
+
+    return no_mujoco_warning(subprocess.run([sys.executable, "-m", "ur5_hd.cli", *args],
+                                            capture_output=True, text=True, cwd=REPO,
+                                            timeout=120))
 
 
 def run_inprocess(capsys, *args: str) -> subprocess.CompletedProcess:
@@ -48,7 +51,8 @@ def test_model_check_and_regenerate(tmp_path):
     assert res.returncode == 0 and out.read_text() == REPO_MODEL.read_text()
     out.write_text(out.read_text().replace('mass="8.393"', 'mass="8.4"'))
     res = run("model", "--check", "--out", str(out))
-    assert res.returncode == 1 and "ur5-hd model" in res.stdout
+    assert_clean_error(res, "out of date", "ur5-hd model")     # an error: exit 2
+    assert res.stdout == ""
 
 
 def test_info_prints_masses_and_frequencies():

@@ -24,8 +24,10 @@ def cli_model(args) -> int:
     if args.check:
         current = Path(out).read_text() if Path(out).exists() else ""
         if current != to_xml(robot):
-            print(f"{out} is out of date: run `ur5-hd model` to regenerate it")
-            return 1
+            from ur5_hd.errors import ModelError
+
+            raise ModelError(f"{out} is out of date with the model builder and the robot "
+                             "config: run `ur5-hd model` to regenerate it")
         print(f"{out} is up to date")
         return 0
     write_xml(out, robot)
