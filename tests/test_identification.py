@@ -44,7 +44,9 @@ G0 = 9.81                                                       # [m/s^2], along
 
 @pytest.fixture(scope="module")
 def config():
-    return load_scenario().config
+    """The report's gear (robot.fidelity: seed): the experiments against the exact rigid
+    values (the full gear's transmission error and hysteresis perturb them)."""
+    return load_scenario(overrides=["robot.fidelity=seed"]).config
 
 
 @pytest.fixture(scope="module")

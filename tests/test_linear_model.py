@@ -43,14 +43,14 @@ def test_zoh_equals_the_integral_of_the_matrix_exponential(robot):
     np.testing.assert_allclose(Bd, integral, rtol=1e-8, atol=1e-12 * np.abs(integral).max())
 
 
-def test_single_drive_step_response_matches_the_linear_model(robot, variant):
+def test_single_drive_step_response_matches_the_linear_model(seed_robot, variant):
     """Joint 1's drive on a fixed base with a 1.5 kg m^2 load, Coulomb friction and gravity
     off: a 0.02 Nm motor-torque step keeps the torsion in the K1 region; link angle and
     torsion follow the exact solution of x' = A x + B u to within omega h of their peaks:
     MuJoCo's semi-implicit Euler is first order, its positions lag the exact flow by about
     half a step of the velocity, i.e. by omega h / 2 of the oscillating part, omega the
     drive's spring mode sqrt(K1 (1/J + 1/(N^2 Jin))) and h the physics step."""
-    rb = variant(robot, coulomb=False, gravity=False)
+    rb = variant(seed_robot, coulomb=False, gravity=False)   # section 5's lossless joint
     J = 1.5
     arm = Arm(build_drive_rig(rb, 0, J), rb)
     arm.set_state(np.zeros(1))

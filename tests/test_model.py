@@ -146,7 +146,7 @@ def test_native_spring_force_is_the_seed_curve(seed_robot):
             np.testing.assert_allclose(-d.qfrc_passive[arm.spring_dof], T, rtol=1e-12, atol=1e-12)
 
 
-def test_drive_rig_carries_the_datasheet_joint(robot):
+def test_drive_rig_carries_the_datasheet_joint(seed_robot):
     """Each one-drive rig, checked against the seed's and the datasheet's numbers typed
     here: reflected rotor inertia N^2 Jin and viscous friction N^2 B_mw on the motor, the
     Coulomb loss (C+ - C-) / 2 and its offset, gear N, no extra inertia on the torsion,
@@ -155,8 +155,8 @@ def test_drive_rig_carries_the_datasheet_joint(robot):
     from test_harmonic_drive import DATASHEET, GEAR_OF_JOINT, typed_torque
 
     for j in range(6):
-        m = build_drive_rig(robot, j, 0.01)
-        arm = Arm(m, robot)
+        m = build_drive_rig(seed_robot, j, 0.01)
+        arm = Arm(m, seed_robot)
         motor = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"motor{j + 1}")]
         spring = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"spring{j + 1}")]
         assert m.dof_armature[motor] == pytest.approx(N**2 * JIN[j], rel=1e-12)

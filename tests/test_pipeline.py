@@ -94,8 +94,10 @@ def default_runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("pipeline")
     out = {}
     model = ["--set", "identification.gravity_source=model"]
+    seed = ["--set", "robot.fidelity=seed"]                   # the fixture's gear
     for name, extra in (("measured", []), ("model", model)):
-        assert main(["simulate", "--no-plots", "--quiet", "--out", str(base / name)] + extra) == 0
+        assert main(["simulate", "--no-plots", "--quiet", "--out", str(base / name)]
+                    + seed + extra) == 0
         out[name] = json.loads((base / name / "metrics.json").read_text())
     return out
 

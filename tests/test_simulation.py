@@ -406,7 +406,7 @@ def test_non_positive_inertias_are_all_listed():
         controller_inertias([1.0, 0.0, 1.0, 1.0, 1.0, 1.0], "protocol_average")
 
 
-def test_initial_state_uses_the_real_stiffness_curve(robot):
+def test_initial_state_uses_the_real_stiffness_curve(seed_robot):
     """With the report's K1-only torsion (torsion: linear) the arm still starts on its real
     spring curve: the flexspline torque equals the feedforward's link torque at t = 0 (here
     20 Nm on joint 2, in the K2 region of HFUS-20: phi = 7/16000 + 13/25000 rad), and the
@@ -417,6 +417,7 @@ def test_initial_state_uses_the_real_stiffness_curve(robot):
 
     from test_feedforward import sine_trajectory
 
+    robot = seed_robot                       # the curve alone (no transmission error)
     arm = Arm(build_model(robot), robot)
     traj, _ = sine_trajectory(n=20)
     tau_g = np.zeros((20, 6))

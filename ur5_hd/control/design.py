@@ -246,15 +246,17 @@ def design(config: ScenarioConfig, trajectory, J, tau_g, *, tau_g_rates=None, in
                      J=J, tau_g=tau_g, tau_g_rates=tau_g_rates, rigid_model=rigid,
                      friction=cc.compensate_friction,
                      smoothing_speed=cc.friction_smoothing_speed, hold=cc.hold,
-                     compensation=gear_compensation(config, arm.drives, use_cache=use_cache))
+                     compensation=(comp := gear_compensation(config, arm.drives,
+                                                             use_cache=use_cache)))
     gains = design_gains(config, J, use_cache=use_cache)
     K = lqr.gain_matrix(gains) * (1.0 if cc.feedback else 0.0)
     n = len(trajectory.t)
     idx = np.unique(np.linspace(0, n - 1, cc.check_points).round().astype(int))
     slip, slip_stuck = reference_sliders(arm, ff, idx)
-    # the MuJoCo torsion s = q_w/N - q of the reference (the true torsion s_des less the
-    # transmission error the wave-generator reference allows for)
-    s_joint = ff.q_w_des / arm.ratio - ff.q_des
+    # the MuJoCo torsion s = q_w/N - q of the reference: the true torsion s_des less the
+    # transmission error the wave-generator reference allows for (s_des itself without one)
+    s_joint = (ff.s_des if comp is None or comp.transmission is None
+               else ff.q_w_des / arm.ratio - ff.q_des)
     states = [(ff.q_des[k], s_joint[k], ff.dq_des[k], ff.dq_w_des[k], ff.u_ff[k],
                None if slip is None else slip[k]) for k in idx]
     stuck = [lqr.standstill(arm, ff.dq_w_des[k], ff.u_ff[k], ff.tau_link[k],
