@@ -17,7 +17,7 @@ and max over joints of max_t |x_dt - x_dt/2| / (range of x_dt/2) for x = q and x
 criterion of the issue: every change < 0.5 %. It also prints the wall time per simulated
 second of (b) (median of --repeats runs) so that the cheapest passing choice can be read off.
 
-Run: ``/work/venv/bin/python scripts/timestep_study.py [--quick] [--repeats 3]``
+Run: ``python scripts/timestep_study.py [--quick] [--repeats 3] [--fidelity seed|full]``
 """
 
 from __future__ import annotations
@@ -63,8 +63,13 @@ def zero_crossing_frequency(x: np.ndarray, dt: float) -> float:
 
 
 def mode_frequencies(robot, dt: float, integrator: str, shapes) -> np.ndarray:
-    """(a): measured frequency of each elastic mode [Hz] (nan: unstable)."""
+    """(a): measured frequency of each elastic mode [Hz] (nan: unstable). With fidelity
+    full the flexspline damping is left out here (implicit in Euler, it cannot
+    destabilise, and the wrist-3 mode's 12 % would leave few clean zero crossings) and the
+    hysteresis sliders start relaxed, so they stick: the modes are those of K1 + k, 12 %
+    above the K1 eigen-analysis."""
     r = variant(robot, dt, integrator, friction=False, gravity=False)
+    r = dataclasses.replace(r, hd_effects=dataclasses.replace(r.hd_effects, damping=False))
     arm = Arm(build_model(r), r)
     arm.set_state(r.home)
     q0 = arm.data.qpos.copy()
@@ -74,7 +79,10 @@ def mode_frequencies(robot, dt: float, integrator: str, shapes) -> np.ndarray:
         amp = 0.3 / np.max(np.abs(shape[arm.spring_dof]) / phi1)
         arm.data.qpos[:] = q0 + amp * shape
         arm.data.qvel[:] = 0
-        mujoco.mj_forward(arm.model, arm.data)
+        if arm.slip_qpos is not None:
+            arm.data.qpos[arm.slip_qpos] = arm.true_torsion
+        with arm.stepping():
+            mujoco.mj_forward(arm.model, arm.data)
         k = int(np.argmax(np.abs(shape[arm.spring_dof])))
         n = int(12 / f0 / dt)
         s = np.empty(n)
@@ -162,13 +170,18 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="Euler and RK4 only")
     ap.add_argument("--repeats", type=int, default=3, help="timed repeats of (b)")
     ap.add_argument("--quiet", action="store_true")
+    ap.add_argument("--fidelity", choices=("seed", "full"), default=None,
+                    help="robot.fidelity to study (default: configs/ur5.yaml's)")
     args = ap.parse_args()
     robot = load_robot()
+    if args.fidelity:
+        robot = dataclasses.replace(robot, fidelity=args.fidelity)
     integrators = ("Euler", "RK4") if args.quick else INTEGRATORS
     cands = [x * 1e-6 for x in CANDIDATES_US]
     dts = sorted(set(cands) | {x / 2 for x in cands}, reverse=True)
     ref = variant(robot, robot.physics.timestep, "Euler", friction=False, gravity=False)
     shapes = elastic_modes(Arm(build_model(ref), ref), ref.home)
+    print(f"robot.fidelity {robot.fidelity}: effects {robot.effects._asdict()}")
     print("elastic modes at home (eigen-analysis, continuous time) [Hz]: "
           + " ".join(f"{f:.2f}" for f in shapes.frequencies)
           + f"  (dominant joints {[int(j) + 1 for j in shapes.dominant_joint]})")

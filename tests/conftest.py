@@ -57,9 +57,9 @@ def robot_variant(robot: RobotConfig, *, viscous: bool = True, coulomb: bool = T
 
 
 @pytest.fixture(scope="session")
-def seed_robot(robot) -> RobotConfig:
+def seed_robot() -> RobotConfig:
     """configs/ur5.yaml with ``fidelity: seed`` (the report's lossless gear)."""
-    return dataclasses.replace(robot, fidelity="seed")
+    return dataclasses.replace(load_robot(), fidelity="seed")
 
 
 @pytest.fixture(scope="session")

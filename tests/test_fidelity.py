@@ -63,3 +63,38 @@ def test_seed_fidelity_reproduces_the_report_model_run(tmp_path, capsys):
     # dead-band form): equal to round-off
     for k, v in ref["limits"].items():
         assert got["limits"][k] == pytest.approx(v, rel=1e-13, abs=1e-15), k
+
+
+@pytest.fixture(scope="module")
+def full_runs(tmp_path_factory):
+    """The default scenario (fidelity full) at the configured 50 us step and at 25 us."""
+    from ur5_hd.simulation import run_folder
+
+    base = tmp_path_factory.mktemp("full")
+    out = {}
+    for name, sets in (("default", []), ("half", ["robot.physics.timestep=2.5e-5"])):
+        out[name] = run_folder(load_scenario(None, sets), base / name, quiet=True, plots=False)
+    return {k: json.loads((p / "metrics.json").read_text()) for k, p in out.items()}
+
+
+def test_full_fidelity_closed_loop_completes_within_the_report_target(full_runs):
+    """The report scheme on the default (full) gear: complete, the steady-state workspace
+    error within the report-scheme target of 1 mm, and no growth in joint 5 (its stuck-rotor
+    link mode is damped now: its coupled-check growth rate is negative)."""
+    m = full_runs["default"]
+    assert m["status"] == "complete"
+    assert m["steady_state"]["position_error_mm"]["max"] <= 1.0
+    stuck = m["controller"]["coupled_check"]["stuck_rotor_spring_mode"]
+    # the flexspline damping (zeta 2.3 % on link 5 at home, about 215 Hz) gives
+    # -zeta w = -31 1/s; the seed's lossless gear grows at +0.19 1/s
+    assert stuck["mean_growth_rate_per_s"] < -10
+
+
+def test_full_fidelity_converges_with_the_timestep(full_runs):
+    """Halving the physics step (25 us) changes the full model's steady-state workspace
+    error by less than 2 % (max and RMS): the 50 us Euler step holds with the damping, the
+    hysteresis sliders and the transmission error."""
+    a = full_runs["default"]["steady_state"]["position_error_mm"]
+    b = full_runs["half"]["steady_state"]["position_error_mm"]
+    for k in ("max", "rms"):
+        assert abs(b[k] - a[k]) < 0.02 * a[k], (k, a[k], b[k])

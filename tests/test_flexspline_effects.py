@@ -355,3 +355,18 @@ def test_the_callback_serves_a_linearised_copy(robot):
     np.testing.assert_allclose(with_cb[arm.spring_dof] - d.qfrc_passive[arm.spring_dof],
                                -(arm.spring_torque - arm.spring_torque_of(arm.torsion)),
                                rtol=1e-9, atol=1e-12)
+
+
+def test_flexspline_torques_of_recorded_states_are_the_live_ones(robot):
+    """Arm.flexspline_torques on recorded qpos rows (what results.npz's tau_spring is) equals
+    Arm.spring_torque of each live state, T(s + e) + k (s + e - z)."""
+    arm = make_arm(robot)
+    rng = np.random.default_rng(8)
+    rows, live = [], []
+    for _ in range(4):
+        arm.set_state(robot.home + rng.uniform(-1, 1, 6), torsion=rng.uniform(-2e-3, 2e-3, 6))
+        arm.data.qpos[arm.slip_qpos] += rng.uniform(-2e-4, 2e-4, 6)
+        rows.append(arm.data.qpos.copy())
+        live.append(arm.spring_torque)
+    np.testing.assert_allclose(arm.flexspline_torques(np.array(rows)), np.array(live),
+                               rtol=1e-13, atol=1e-13)

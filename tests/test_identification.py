@@ -44,7 +44,17 @@ G0 = 9.81                                                       # [m/s^2], along
 
 @pytest.fixture(scope="module")
 def config():
-    return load_scenario().config
+    """The report's model (robot.fidelity seed): the identification is checked against its
+    exact mass matrix and gravity (the full model's transmission error and hysteresis bias
+    the readings, which is physics, not the method)."""
+    return load_scenario(overrides=["robot.fidelity=seed"]).config
+
+
+@pytest.fixture(scope="module")
+def robot(seed_robot):
+    """The report's model (robot.fidelity seed): these tests check the method against its
+    exact physics."""
+    return seed_robot
 
 
 @pytest.fixture(scope="module")

@@ -5,6 +5,7 @@ model's exact response to a small motor-torque step."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import scipy.integrate
 import scipy.linalg
 
@@ -12,6 +13,12 @@ from ur5_hd.arm import Arm
 from ur5_hd.control.linear_model import joint_model, zoh
 from ur5_hd.harmonic_drive import drives
 from ur5_hd.model import build_drive_rig
+
+
+@pytest.fixture(scope="module")
+def robot(seed_robot):
+    """The report's model (robot.fidelity seed): the linear model of section 5 is its."""
+    return seed_robot
 
 
 def test_A_B_entries_match_the_report(robot):

@@ -16,9 +16,18 @@ from ur5_hd.harmonic_drive import drives
 from ur5_hd.model import build_model
 from ur5_hd.simulation import steps_per_period
 
+# The coupled check on the report's model (robot.fidelity seed); fidelity full's extra
+# states (hysteresis sliders) are not part of this check.
 @pytest.fixture(scope="module")
 def scenario():
-    return load_scenario().config
+    return load_scenario(overrides=["robot.fidelity=seed"]).config
+
+
+@pytest.fixture(scope="module")
+def robot(seed_robot):
+    """The report's model (robot.fidelity seed): these tests check the method against its
+    exact physics."""
+    return seed_robot
 
 
 @pytest.fixture(scope="module")

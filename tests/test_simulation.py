@@ -24,8 +24,10 @@ KEYS = ("t", "q", "dq", "q_des", "dq_des", "q_w", "dq_w", "q_w_des", "tau_w", "t
 def runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("runs")
     out = {}
+    # the report's model (robot.fidelity seed): the targets below are its; the default
+    # fidelity's pipeline is run by the short runs further down and tests/test_fidelity.py
     for name, sets in (("report", []), ("id", ["control.feedforward=inverse_dynamics"])):
-        sc = load_scenario(None, sets)
+        sc = load_scenario(None, sets + ["robot.fidelity=seed"])
         out[name] = run_folder(sc, base / name, quiet=True, plots=False)
     return out
 
@@ -143,7 +145,7 @@ def test_cli_errors_without_traceback(capsys, tmp_path):
 
 
 def test_halving_the_timestep_changes_the_error_by_less_than_2_percent(runs, tmp_path):
-    sc = load_scenario(None, ["robot.physics.timestep=2.5e-5"])
+    sc = load_scenario(None, ["robot.physics.timestep=2.5e-5", "robot.fidelity=seed"])
     half = run_folder(sc, tmp_path / "half", quiet=True, plots=False)
     a = _metrics(runs["report"])["steady_state"]["position_error_mm"]
     b = _metrics(half)["steady_state"]["position_error_mm"]
@@ -371,7 +373,7 @@ def test_non_positive_inertias_are_all_listed():
         controller_inertias([1.0, 0.0, 1.0, 1.0, 1.0, 1.0], "protocol_average")
 
 
-def test_initial_state_uses_the_real_stiffness_curve(robot):
+def test_initial_state_uses_the_real_stiffness_curve(seed_robot):
     """With the report's K1-only torsion (torsion: linear) the arm still starts on its real
     spring curve: the flexspline torque equals the feedforward's link torque at t = 0 (here
     20 Nm on joint 2, in the K2 region of HFUS-20: phi = 7/16000 + 13/25000 rad), and the
@@ -382,7 +384,7 @@ def test_initial_state_uses_the_real_stiffness_curve(robot):
 
     from test_feedforward import sine_trajectory
 
-    arm = Arm(build_model(robot), robot)
+    arm = Arm(build_model(seed_robot), seed_robot)
     traj, _ = sine_trajectory(n=20)
     tau_g = np.zeros((20, 6))
     tau_g[:, 1] = -20.0 - 50.0 * traj.t                      # tau_link = J ddq - tau_g

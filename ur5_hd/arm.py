@@ -22,13 +22,14 @@ Spring modes (see :mod:`ur5_hd.model`):
   (the design card's realisation; :meth:`Arm.step` installs it, or use :meth:`Arm.stepping`
   around your own ``mj_step`` calls). It is the reference the native mode is tested against.
 
-With the transmission error on (``robot.effects.transmission_error``, fidelity ``full``) the
-passive-force callback is needed in both modes: it moves the native spring and hysteresis
-forces from s to the true torsion x = s + e(q_w) and adds the rotor's share
-``-(T(x) + h) N e'(q_w)`` on ``motor{i}``, i.e. the forces of the potential
-``E(x) + k (x - z)^2 / 2`` (:meth:`Arm.spring_energy`). It reads everything from the
-``mjData`` it is called with (``mjd_transitionFD``'s copies included), in pure-Python floats
-(faster than numpy on six joints).
+With hysteresis or the transmission error on (``robot.effects``, fidelity ``full``) the
+passive-force callback is needed in both modes (:meth:`Arm.step` / :meth:`Arm.stepping`
+install it): it adds the forces of the potential ``E(x) + k (x - z)^2 / 2`` at the true
+torsion ``x = s + e(q_w)`` that the native spring (``E(s)`` on ``spring{i}``) lacks, the
+rotor's share ``-(T(x) + h) N e'(q_w)`` on ``motor{i}``, and the hysteresis slider's dead
+zone ``h - F sat(h / F)`` on ``slip{i}`` (:meth:`Arm.spring_energy` is that potential). It
+reads everything from the ``mjData`` it is called with (``mjd_transitionFD``'s copies
+included), in pure-Python floats (faster than numpy on six joints).
 """
 
 from __future__ import annotations
@@ -200,6 +201,22 @@ class Arm:
         """Flexspline torques on the links T(x) + h [Nm] (exact curve at the true torsion,
         plus the hysteresis element; T(s) with fidelity ``seed``)."""
         return self.spring_torque_of(self.true_torsion) + self.hysteresis_torque
+
+    def flexspline_torques(self, qpos) -> np.ndarray:
+        """Flexspline torques on the links T(x) + h [Nm], shape (..., n), of ``qpos`` rows
+        (..., nq) of this model (e.g. a recorded run): the curve at the true torsion
+        x = s + e(q_w) plus the hysteresis element k (x - z)."""
+        qpos = np.asarray(qpos, dtype=float)
+        x = qpos[..., self.spring_qpos]
+        if self.effects.transmission_error:
+            q_w = self.ratio * qpos[..., self.motor_qpos]
+            x = x + np.stack([te.error(q_w[..., i])
+                              for i, te in enumerate(self.transmission_errors)], axis=-1)
+        t = np.stack([c.torque(x[..., i]) for i, c in enumerate(self.curves)], axis=-1)
+        if self.effects.hysteresis:
+            k = np.array([el.stiffness for el in self.hysteresis_elements])
+            t = t + k * (x - qpos[..., self.slip_qpos])
+        return t
 
     def spring_torque_of(self, s: np.ndarray) -> np.ndarray:
         """The six joints' stiffness curves T(s) [Nm] at torsions ``s`` [rad] (last axis:

@@ -40,11 +40,12 @@ section 2.1 but models only the stiffness curve):
   over Dahl and Bouc-Wen because it is exactly rate-independent and its loops close after
   the first reversal (no drift of a smooth model's state), the energy it dissipates is
   ``F |dz|`` (the loop area, to the digit), its loop has closed forms (hysteresis loss
-  ``2F/K1``, the lost motion below), and MuJoCo integrates it natively as a hinge with a
-  frictionloss constraint (the same exact stick / slip as the wave-generator Coulomb
-  friction): no Python on the step, and ``mj_step``, ``mjd_transitionFD`` and reruns see its
-  state in ``qpos``. Generalised Maxwell-slip (several elements) would round the loop's
-  corners at the cost of one constraint each.
+  ``2F/K1``, the lost motion below), and its one state per joint is a coordinate MuJoCo
+  integrates: the slider angle is the ``qpos`` of a hinge (``slip{i}``, :mod:`ur5_hd.model`),
+  so ``mj_step``, ``mjd_transitionFD`` and reruns include it; the element's forces (h on the
+  torsion, the dead zone ``h - F sat(h/F)`` on the slider: zero while it sticks) come from
+  the passive-force callback of :class:`ur5_hd.arm.Arm`. Generalised Maxwell-slip (several
+  elements) would round the loop's corners at the cost of one state each.
 
 Datasheet definitions (Harmonic Drive AG, Table 21; input locked, torque applied at the
 output, quasi-static): the *hysteresis loss* is the torsion-angle width of the loop at zero

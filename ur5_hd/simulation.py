@@ -319,7 +319,7 @@ def results_from(arm: Arm, loop: LoopResult, ff: ffm.Feedforward, trajectory) ->
     th, s = qpos[:, arm.motor_qpos], qpos[:, arm.spring_qpos]
     dth, ds = qvel[:, arm.motor_dof], qvel[:, arm.spring_dof]
     N = arm.ratio
-    tau_spring = np.column_stack([c.torque(s[:, i]) for i, c in enumerate(arm.curves)])
+    tau_spring = arm.flexspline_torques(qpos)
     d = mujoco.MjData(m)
     ee_pos = np.empty((n, 3))
     ee_rot = np.empty((n, 3, 3))
