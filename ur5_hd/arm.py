@@ -123,7 +123,8 @@ class Arm:
         self._needs_callback = (spring == "callback" or self.effects.transmission_error
                                 or self.effects.hysteresis)
         self._cb_joints = self._callback_tables()
-        self._qpos_view, self._qfrc_view = self.data.qpos, self.data.qfrc_passive
+        #: the passive-force callback body, ``_passive(m, d)`` (see :meth:`_make_passive`)
+        self._passive = self._make_passive()
         self._callback_installed = False
         if spring == "callback":
             model.jnt_stiffness[self.spring_joint] = 0.0
@@ -300,11 +301,13 @@ class Arm:
                         2.0 * dr.ratio, 2.0 * dr.ratio * te.input2 if te_on else 0.0))
         return out
 
-    def _passive(self, m, d) -> None:
-        """Passive-force callback body (any ``mjData`` of this model): adds to qfrc_passive
-        [Nm] what the native model lacks, the forces of the potential E(x) + k (x - z)^2 / 2
-        at the true torsion x = s + e(theta) minus the native E(s) (the whole curve in
-        ``"callback"`` mode), and the slider's dead zone h - F sat(h / F):
+    def _make_passive(self, copies=(), previous=None):
+        """The passive-force callback for this arm's model (and the models ``copies`` of the
+        same layout; any ``mjData``; other models go to ``previous``), a closure over plain
+        Python tables: it adds to qfrc_passive [Nm] what the native model
+        lacks, the forces of the potential E(x) + k (x - z)^2 / 2 at the true torsion
+        x = s + e(theta) minus the native E(s) (the whole curve in ``"callback"`` mode), and
+        the slider's dead zone h - F sat(h / F):
 
         * torsion s: -(T(x) - T(s)) - h;   slider z: h - F sat(h / F);
         * rotor theta: -(T(x) + h) de/dtheta, de/dtheta = N de/dq_w.
@@ -312,61 +315,82 @@ class Arm:
         Pure-Python floats on lists (cheaper than numpy on six joints); the default
         configuration (native curve, hysteresis and transmission error) has its own loop
         without branches on the configuration."""
-        if d is self.data:
-            qpos, f = self._qpos_view, self._qfrc_view
-        else:
-            qpos, f = d.qpos, d.qfrc_passive
-        q = qpos.tolist()
-        out = f.tolist()
+        own, qpos_own, frc_own = self.data, self.data.qpos, self.data.qfrc_passive
+        model = self.model
+        mine = {model._address} | {c._address for c in copies}
+        tables = self._cb_joints
+        sin, cos = math.sin, math.cos
         fx = self.effects
         if fx.transmission_error and fx.hysteresis and self.spring_mode == "native":
-            sin, cos = math.sin, math.cos
-            for iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, k1, p1, torque, _, k, F, a2, a1, n2, a2n2 \
-                    in self._cb_joints:
-                s = q[iq_s]
-                th = q[iq_t]
-                x2 = n2 * th  # 2 q_w
-                e = a2 * sin(x2) + a1 * sin(th)
-                x = s + e
-                if -p1 < x < p1 and -p1 < s < p1:  # both on the curve's K1 line
-                    tx = k1 * x
-                    dt = k1 * e
+            def passive(m, d):
+                if m is not model and m._address not in mine:
+                    if previous is not None:
+                        previous(m, d)
+                    return
+                if d is own:
+                    qpos, f = qpos_own, frc_own
                 else:
+                    qpos, f = d.qpos, d.qfrc_passive
+                q = qpos.tolist()
+                out = f.tolist()
+                for iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, k1, p1, torque, _, k, F, a2, a1, n2, a2n2 \
+                        in tables:
+                    s = q[iq_s]
+                    th = q[iq_t]
+                    x2 = n2 * th  # 2 q_w
+                    e = a2 * sin(x2) + a1 * sin(th)
+                    x = s + e
+                    if -p1 < x < p1 and -p1 < s < p1:  # both on the curve's K1 line
+                        tx = k1 * x
+                        dt = k1 * e
+                    else:
+                        tx = torque(x)
+                        dt = tx - torque(s)
+                    h = k * (x - q[iq_z])
+                    out[iv_s] -= dt + h
+                    out[iv_z] += h - F if h > F else (h + F if h < -F else 0.0)
+                    out[iv_t] -= (tx + h) * (a2n2 * cos(x2) + a1 * cos(th))
+                f[:] = out
+            return passive
+
+        def passive(m, d):
+            if m is not model and m._address not in mine:
+                if previous is not None:
+                    previous(m, d)
+                return
+            if d is own:
+                qpos, f = qpos_own, frc_own
+            else:
+                qpos, f = d.qpos, d.qfrc_passive
+            q = qpos.tolist()
+            out = f.tolist()
+            for iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, k1, p1, torque, native, k, F, a2, a1, n2, a2n2 \
+                    in tables:
+                s = q[iq_s]
+                if a2n2 == 0.0:  # no transmission error: x = s
+                    x = s
+                    tx = 0.0 if native else torque(s)
+                    dt = tx
+                    de = 0.0
+                else:
+                    th = q[iq_t]
+                    x2 = n2 * th
+                    e = a2 * sin(x2) + a1 * sin(th)
+                    de = a2n2 * cos(x2) + a1 * cos(th)
+                    x = s + e
                     tx = torque(x)
-                    dt = tx - torque(s)
-                h = k * (x - q[iq_z])
-                out[iv_s] -= dt + h
-                out[iv_z] += h - F if h > F else (h + F if h < -F else 0.0)
-                out[iv_t] -= (tx + h) * (a2n2 * cos(x2) + a1 * cos(th))
+                    dt = tx - torque(s) if native else tx
+                if iv_z >= 0:
+                    h = k * (x - q[iq_z])
+                    out[iv_s] -= dt + h
+                    out[iv_z] += h - F if h > F else (h + F if h < -F else 0.0)
+                    tx += h
+                else:
+                    out[iv_s] -= dt
+                if de != 0.0:
+                    out[iv_t] -= tx * de
             f[:] = out
-            return
-        sin, cos = math.sin, math.cos
-        for iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, k1, p1, torque, native, k, F, a2, a1, n2, a2n2 \
-                in self._cb_joints:
-            s = q[iq_s]
-            if a2n2 == 0.0:  # no transmission error: x = s
-                x = s
-                tx = 0.0 if native else torque(s)
-                dt = tx
-                de = 0.0
-            else:
-                th = q[iq_t]
-                x2 = n2 * th
-                e = a2 * sin(x2) + a1 * sin(th)
-                de = a2n2 * cos(x2) + a1 * cos(th)
-                x = s + e
-                tx = torque(x)
-                dt = tx - torque(s) if native else tx
-            if iv_z >= 0:
-                h = k * (x - q[iq_z])
-                out[iv_s] -= dt + h
-                out[iv_z] += h - F if h > F else (h + F if h < -F else 0.0)
-                tx += h
-            else:
-                out[iv_s] -= dt
-            if de != 0.0:
-                out[iv_t] -= tx * de
-        f[:] = out
+        return passive
 
     @property
     def needs_callback(self) -> bool:
@@ -386,15 +410,7 @@ class Arm:
             yield self
             return
         previous = mujoco.get_mjcb_passive()  # another arm's callback: chain, then restore
-        model, passive = self.model, self._passive
-        extra = {c._address for c in copies}
-
-        def cb(m, d):
-            if m is model or m._address == model._address or m._address in extra:
-                passive(m, d)
-            elif previous is not None:
-                previous(m, d)
-
+        cb = self._make_passive(copies, previous)
         was_installed = self._callback_installed
         mujoco.set_mjcb_passive(cb)
         self._callback_installed = True
