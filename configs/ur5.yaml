@@ -209,7 +209,10 @@ physics:
     of joints 1-5 by <= 0.49 %. 62.5 us fails (0.59 % / 0.75 %), 100 us fails (1.6 % /
     1.8 %). RK4 passes from 100 us (0.14 %) but costs ~2.5x Euler at 50 us;
     implicitfast = Euler here (the springs are not implicit in it); discrete (implicit
-    stiffness) shifts the wrist-3 mode by 3.7 % at 50 us and fails.
+    stiffness) shifts the wrist-3 mode by 3.7 % at 50 us and fails. With fidelity full
+    (scripts/timestep_study.py --fidelity full: stuck hysteresis sliders make the flexsplines
+    K1 + k stiff at small amplitude, wrist-3 mode 1.22 kHz) 50 us Euler still passes: modes
+    0.47 %, link angles 0.005 %, torsions of joints 1-5 0.27 %; 62.5 us fails (0.74 %).
   gravity: {value: [0.0, 0.0, -9.81], unit: m/s^2, source: "standard gravity, along -z0"}
   timestep: {value: 5.0e-5, unit: s}
   integrator: Euler
