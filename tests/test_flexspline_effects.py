@@ -132,6 +132,17 @@ def test_datasheet_loop_gives_hysteresis_loss_and_lost_motion(robot, variant, jo
     assert loss == pytest.approx(2 * F / K1, rel=0.01)
     assert lost == pytest.approx(2 * (0.04 * TN + F) / K1, rel=0.01)
     assert k_down == pytest.approx(K1, rel=0.01) and k_up == pytest.approx(K1, rel=0.01)
+    # the rate-independent model of ur5_hd.harmonic_drive (curve + play operator) along the
+    # simulated torsion path gives the applied torque back, up to the viscous torques: on
+    # the second half (from -TN back to +TN), averaged over one period of the rig's two-mass
+    # mode (61 Hz with zeta 0.7 % on the HFUS-14: the sine's start and the curve's break
+    # points ring it by ~1e-6 rad)
+    _, _, Jin, _ = GEAR[joint]
+    f_rig = np.sqrt(K1 * (1 / 0.05 + 1 / (N**2 * Jin))) / (2 * np.pi)
+    w_rig = int(round(1 / (f_rig * 1e-3)))
+    gap = np.convolve(arm.drives[0].quasi_static_loop(x, z0=0.0) - T, np.ones(w_rig) / w_rig,
+                      mode="valid")
+    assert np.abs(gap[T.size // 2:]).max() < 3 * v, (np.abs(gap[T.size // 2:]).max(), v)
     # the loading branch reaches the datasheet curve shifted by the slip torque: at +TN the
     # torsion is phi(TN - F) (all three regions crossed)
     assert x[q - 1] == pytest.approx(arm.curves[0].torsion(TN - F), rel=2e-3)
