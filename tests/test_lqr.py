@@ -21,6 +21,8 @@ from ur5_hd.identification.rig import steps_per_period
 SEED = ["robot.fidelity=seed"]
 
 
+# The coupled check on the report's model (robot.fidelity seed); fidelity full's extra
+# states (hysteresis sliders) are not part of this check.
 @pytest.fixture(scope="module")
 def scenario():
     return load_scenario(overrides=SEED).config

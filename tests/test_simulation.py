@@ -24,8 +24,10 @@ KEYS = ("t", "q", "dq", "q_des", "dq_des", "q_w", "dq_w", "q_w_des", "tau_w", "t
 def runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("runs")
     out = {}
+    # the report's model (robot.fidelity seed): the targets below are its; the default
+    # fidelity's pipeline is run by the short runs further down and tests/test_fidelity.py
     for name, sets in (("report", []), ("id", ["control.feedforward=inverse_dynamics"])):
-        sc = load_scenario(None, sets)
+        sc = load_scenario(None, sets + ["robot.fidelity=seed"])
         out[name] = run_folder(sc, base / name, quiet=True, plots=False)
     return out
 
@@ -169,7 +171,7 @@ def test_halving_the_timestep_changes_the_error_by_less_than_half_a_percent(runs
     """The default 50 us step is converged in the quantity users read: halving it changes
     the steady-state workspace error (max and RMS) by less than the convergence criterion
     of scripts/timestep_study.py, 0.5 %."""
-    sc = load_scenario(None, ["robot.physics.timestep=2.5e-5"])
+    sc = load_scenario(None, ["robot.physics.timestep=2.5e-5", "robot.fidelity=seed"])
     half = run_folder(sc, tmp_path / "half", quiet=True, plots=False)
     a = _metrics(runs["report"])["steady_state"]["position_error_mm"]
     b = _metrics(half)["steady_state"]["position_error_mm"]
@@ -417,8 +419,7 @@ def test_initial_state_uses_the_real_stiffness_curve(seed_robot):
 
     from test_feedforward import sine_trajectory
 
-    robot = seed_robot                       # the curve alone (no transmission error)
-    arm = Arm(build_model(robot), robot)
+    arm = Arm(build_model(seed_robot), seed_robot)
     traj, _ = sine_trajectory(n=20)
     tau_g = np.zeros((20, 6))
     tau_g[:, 1] = -20.0 - 50.0 * traj.t                      # tau_link = J ddq - tau_g
