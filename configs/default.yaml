@@ -137,6 +137,16 @@ control:
   # error | warn | ignore: a coupled pole the controller acts on with |z| >= 1 (rotors free or
   # stuck), or a wrist-3 spring mode the controller makes worse; not gated with feedback off
   stability_check: error
+  # The loop as it would run on the arm. sensors: a preset of configs/sensors.yaml (ideal:
+  # the report's exact angles and velocities; realistic: quantised, noisy encoders and a
+  # Kalman filter) or a mapping with the same keys.
+  sensors: ideal
+  delay_samples: 0                   # 1: the torque computed from sample k acts from sample k+1
+  torque_limits: true                # saturate tau_w at robot.limits.torque / N (motor side)
+  current_loop_bandwidth:
+    value: null
+    unit: Hz
+    source: "report: torque acts at once (null); a value adds a first-order current-loop lag"
 
 simulation:
   spring: native                     # native (C) | callback (Python passive force), same physics

@@ -97,11 +97,17 @@ def _convert(tp, value, key: str):
             raise ConfigError(key, value, _type_name(tp))
         return value
     if origin in (Union, types.UnionType):
+        first = None
         for arg in typing.get_args(tp):
             try:
                 return _convert(arg, value, key)
-            except ConfigError:
+            except ConfigError as exc:
+                # a mapping meant for a dataclass arm: its own error says what is wrong
+                if first is None and isinstance(value, dict) and dataclasses.is_dataclass(arg):
+                    first = exc
                 continue
+        if first is not None:
+            raise first
         raise ConfigError(key, value, _type_name(tp))
     if origin is tuple:
         args = typing.get_args(tp)
@@ -617,6 +623,102 @@ class IdentificationConfig:
 Vec4 = tuple[float, float, float, float]
 
 
+# ---- sensors (control.sensors): encoders and velocity estimation -----------------------
+#: Encoder presets a ``control.sensors`` name selects (mappings with SensorsConfig's keys)
+SENSOR_PRESETS = CONFIG_DIR / "sensors.yaml"
+
+
+@dataclass(frozen=True)
+class SensorsConfig:
+    """The joint encoders the controller reads, and how it gets velocities; see
+    :mod:`ur5_hd.control.sensors` and :mod:`ur5_hd.control.estimator`.
+
+    Each joint has a motor encoder (``motor_counts_per_turn`` counts per motor turn, on
+    q_w) and an output encoder (``output_counts_per_turn`` counts per joint turn, on the link
+    angle q); null counts: no quantisation. ``*_noise_std`` [rad] is additive white noise
+    (motor side for the motor encoder), drawn from ``seed``. ``estimator``: ``exact`` reads
+    MuJoCo's angles and velocities (the report; only with ideal encoders), ``kalman`` a
+    steady-state Kalman filter on section 5's model, fed the encoder angles only, with
+    white process noise: a torque held over each period of standard deviation
+    ``process_noise_motor_torque`` [Nm, motor side] on the motor and
+    ``process_noise_link_torque`` [Nm] on the link (per joint)."""
+
+    motor_counts_per_turn: Annotated[Union[int, None], Unit("1/rev")]
+    output_counts_per_turn: Annotated[Union[int, None], Unit("1/rev")]
+    motor_noise_std: Annotated[float, Unit("rad")]
+    output_noise_std: Annotated[float, Unit("rad")]
+    estimator: Literal["exact", "kalman"]
+    process_noise_motor_torque: Annotated[Vec6, Unit("Nm")]
+    process_noise_link_torque: Annotated[Vec6, Unit("Nm")]
+    seed: int = 0
+    #: name of the preset these values came from ('' for a mapping)
+    preset: str = ""
+
+    def __post_init__(self):
+        for name in ("motor_counts_per_turn", "output_counts_per_turn"):
+            n = getattr(self, name)
+            if n is not None and n < 2:
+                raise ConfigError(f"{name}.value", n, "null (no quantisation) or an integer >= 2")
+        v.positive("motor_noise_std.value", self.motor_noise_std, strict=False)
+        v.positive("output_noise_std.value", self.output_noise_std, strict=False)
+        for name in ("process_noise_motor_torque", "process_noise_link_torque"):
+            for i, x in enumerate(getattr(self, name)):
+                v.positive(f"{name}.value[{i}]", x)
+        if self.seed < 0:
+            raise ConfigError("seed", self.seed, "an integer >= 0")
+        if self.estimator == "exact" and not self.ideal:
+            raise ConfigError("estimator", self.estimator,
+                              "kalman with quantised or noisy encoders (exact reads MuJoCo's "
+                              "own angles and velocities: only with null counts and zero noise)")
+        if self.estimator == "kalman" and not self.motor_variance > 0:
+            raise ConfigError("motor_noise_std.value", self.motor_noise_std,
+                              "a noise > 0 or motor_counts_per_turn set: the Kalman filter "
+                              "needs a measurement noise")
+        if self.estimator == "kalman" and not self.output_variance > 0:
+            raise ConfigError("output_noise_std.value", self.output_noise_std,
+                              "a noise > 0 or output_counts_per_turn set: the Kalman filter "
+                              "needs a measurement noise")
+
+    @property
+    def ideal(self) -> bool:
+        """True for exact encoders (no quantisation, no noise)."""
+        return (self.motor_counts_per_turn is None and self.output_counts_per_turn is None
+                and self.motor_noise_std == 0 and self.output_noise_std == 0)
+
+    @property
+    def motor_step(self) -> float:
+        """Motor encoder resolution [rad, motor side] (0: none)."""
+        n = self.motor_counts_per_turn
+        return 0.0 if n is None else 2 * np.pi / n
+
+    @property
+    def output_step(self) -> float:
+        """Output encoder resolution [rad] (0: none)."""
+        n = self.output_counts_per_turn
+        return 0.0 if n is None else 2 * np.pi / n
+
+    @property
+    def motor_variance(self) -> float:
+        """Measurement noise variance of the motor angle [rad^2]: step^2 / 12 + std^2."""
+        return self.motor_step ** 2 / 12 + self.motor_noise_std ** 2
+
+    @property
+    def output_variance(self) -> float:
+        """Measurement noise variance of the link angle [rad^2]: step^2 / 12 + std^2."""
+        return self.output_step ** 2 / 12 + self.output_noise_std ** 2
+
+
+def sensor_preset(name: str, key: str = "sensors") -> SensorsConfig:
+    """The preset ``name`` of configs/sensors.yaml, validated."""
+    presets = read_yaml(SENSOR_PRESETS)
+    if name not in presets:
+        raise ConfigError(key, name, f"a preset of {SENSOR_PRESETS.name}: {sorted(presets)}, "
+                                     "or a mapping with the keys "
+                                     f"{[f.name for f in dataclasses.fields(SensorsConfig)][:-1]}")
+    return from_mapping(SensorsConfig, {**presets[name], "preset": name}, key)
+# ---- end sensors -----------------------------------------------------------------------
+
+
 @dataclass(frozen=True)
 class ControlConfig:
     """Decentralized controller (seed sections 5, 6); see :mod:`ur5_hd.control`.
@@ -649,8 +751,20 @@ class ControlConfig:
     link_feedback: tuple[bool, bool, bool, bool, bool, bool]
     check_points: int
     stability_check: Literal["error", "warn", "ignore"]
+    # ---- the loop as it runs on the arm (sensors, delay, torque limits) ----
+    sensors: Union[str, SensorsConfig] = "ideal"
+    delay_samples: int = 0
+    torque_limits: bool = True
+    current_loop_bandwidth: Annotated[Union[float, None], Unit("Hz")] = None
 
     def __post_init__(self):
+        if isinstance(self.sensors, str):   # a preset name: resolved and validated here
+            object.__setattr__(self, "sensors", sensor_preset(self.sensors))
+        if not 0 <= self.delay_samples <= 10:
+            raise ConfigError("delay_samples", self.delay_samples, "an integer 0..10 [periods]")
+        if self.current_loop_bandwidth is not None:
+            v.positive("current_loop_bandwidth.value", self.current_loop_bandwidth)
+        # ---- end ----
         v.positive("friction_smoothing_speed.value", self.friction_smoothing_speed)
         for i, row in enumerate(self.lqr_q):
             for j, x in enumerate(row):

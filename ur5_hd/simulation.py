@@ -40,7 +40,11 @@ from ur5_hd.arm import UNSTABLE_WARNINGS, Arm
 from ur5_hd.config import N_JOINTS, Scenario, ScenarioConfig, load_scenario
 from ur5_hd.control import feedforward as ffm
 from ur5_hd.control import lqr
+from ur5_hd.control import estimator as est_mod
 from ur5_hd.control.controller import Controller
+from ur5_hd.control.digital import (DigitalController, drive_model, limit_torques,
+                                    sensor_metrics, velocity_estimates)
+from ur5_hd.control.sensors import encoders, torque_limits
 from ur5_hd.control.linear_model import joint_models
 from ur5_hd.errors import ConfigError, SimulationError
 from ur5_hd.identification.rig import steps_per_period  # one definition for rig and loop
@@ -77,10 +81,14 @@ class Design(NamedTuple):
     nsub: int
     inertia: object
     gravity: object
+    # ---- sensors, estimator, delay (control.sensors / delay_samples) ----
+    estimators: tuple | None = None
+    delay: int = 0
 
     @property
     def K(self) -> np.ndarray:
-        """(6, 4) gains for u_fb = -K (x - x_des)."""
+        """(6, 4 + delay) gains for u_fb = -K (x - x_des) (the last ``delay`` entries on the
+        stored torques)."""
         return lqr.gain_matrix(self.gains)
 
 
@@ -93,6 +101,9 @@ class LoopResult(NamedTuple):
         n: Periods completed (== len(z)).
         wall: Wall time of the loop [s].
         failure: None, or (time [s], joint 1..6, reason) of a divergence.
+        saturated: (6,) periods each joint's command exceeded its torque limit (None: not
+            counted).
+        sensors: metrics.json ``sensors`` of a loop with encoders (None: exact states).
     """
 
     z: np.ndarray
@@ -100,6 +111,8 @@ class LoopResult(NamedTuple):
     n: int
     wall: float
     failure: tuple | None
+    saturated: np.ndarray | None = None
+    sensors: dict | None = None
 
 
 def steady_state_start(config: ScenarioConfig) -> float:
@@ -154,20 +167,23 @@ def check_length(config: ScenarioConfig) -> None:
 
 
 def design_gains(config: ScenarioConfig, J, *, use_cache: bool = True) -> tuple:
-    """Per-joint dlqr designs for inertias ``J`` (6,) [kg m^2]; the gains are cached by the
-    model matrices, weights and period (python-control is only imported on a miss)."""
+    """Per-joint dlqr designs for inertias ``J`` (6,) [kg m^2] (delay-augmented with
+    ``control.delay_samples``); the gains are cached by the model matrices, weights, delay
+    and period (python-control is only imported on a miss)."""
     from ur5_hd.cache import cached
     from ur5_hd.config import digest
     from ur5_hd.harmonic_drive import drives
 
     cc = config.control
     models = joint_models(drives(config.robot), J)
+    delay = [] if not cc.delay_samples else [np.array([cc.delay_samples], float)]
     key = digest(np.array([m.A for m in models]), np.array([m.B for m in models]),
                  np.array(cc.lqr_q), np.array(cc.lqr_r), np.array(cc.link_feedback, float),
-                 np.array([config.control_period]))
+                 np.array([config.control_period]), *delay)
 
     def compute():
-        g = lqr.design(models, cc.lqr_q, cc.lqr_r, config.control_period, cc.link_feedback)
+        g = lqr.design(models, cc.lqr_q, cc.lqr_r, config.control_period, cc.link_feedback,
+                       cc.delay_samples)
         return {"K": lqr.gain_matrix(g)}
 
     arrays, _ = cached("lqr", key, compute, enabled=use_cache)
@@ -222,13 +238,20 @@ def design(config: ScenarioConfig, trajectory, J, tau_g, *, inertia=None,
     torques ``tau_g`` (n, 6) [Nm]: feedforward, per-joint dlqr, coupled-plant check."""
     robot, cc = config.robot, config.control
     nsub = steps_per_period(config)
-    arm = Arm(build_model(robot), robot)
+    arm = Arm(drive_model(robot, cc.current_loop_bandwidth), robot)
     rigid = build_model(robot, flexible=False) if cc.feedforward == "inverse_dynamics" else None
     ff = ffm.compute(trajectory, arm.drives, mode=cc.feedforward, torsion=cc.torsion_mode,
                      J=J, tau_g=tau_g, rigid_model=rigid, friction=cc.compensate_friction,
                      smoothing_speed=cc.friction_smoothing_speed, hold=cc.hold)
     gains = design_gains(config, J, use_cache=use_cache)
     K = lqr.gain_matrix(gains) * (1.0 if cc.feedback else 0.0)
+    # ---- sensors / estimator / delay: the coupled check closes the loop with the whole law
+    ests = sensor_estimators(config, J)
+    if ests is not None or cc.delay_samples:
+        laws = [est_mod.joint_law(K[i], None if ests is None else ests[i], cc.delay_samples)
+                for i in range(len(K))]
+        K = est_mod.arm_law(laws, lqr.measurement_matrix(arm))
+    # ---- end ----
     n = len(trajectory.t)
     idx = np.unique(np.linspace(0, n - 1, cc.check_points).round().astype(int))
     states = [(ff.q_des[k], ff.s_des[k], ff.dq_des[k], ff.dq_w_des[k], ff.u_ff[k]) for k in idx]
@@ -244,7 +267,19 @@ def design(config: ScenarioConfig, trajectory, J, tau_g, *, inertia=None,
             raise SimulationError(msg)
         say("warning: " + msg)
     return Design(trajectory, np.asarray(J, float), np.asarray(tau_g, float), ff, gains,
-                  coupled, nsub, inertia, gravity)
+                  coupled, nsub, inertia, gravity, ests, cc.delay_samples)
+
+
+def sensor_estimators(config: ScenarioConfig, J) -> tuple | None:
+    """The joints' Kalman filters for ``control.sensors`` (None with ``estimator: exact``),
+    designed on section 5's model with the controller's inertias ``J`` (6,) [kg m^2]."""
+    from ur5_hd.harmonic_drive import drives
+
+    cc = config.control
+    if cc.sensors.estimator == "exact":
+        return None
+    models = joint_models(drives(config.robot), J)
+    return est_mod.design(models, cc.sensors, config.control_period, cc.link_feedback)
 
 
 def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: float,
@@ -256,10 +291,13 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
     non-finite torque, MuJoCo warning, or joint error above ``divergence_error`` [rad]."""
     m, d = arm.model, arm.data
     nq = m.nq
-    n = len(controller.offset) if n is None else n
+    n = len(controller.ff.t) if n is None else n
     Z = np.empty((n, nq + m.nv))
     U = np.empty((n, N_JOINTS))
-    offset, Kc = controller.offset, controller.Kc
+    digital = getattr(controller, "digital", False)   # encoders + estimator + delay
+    if digital:
+        controller.reset()
+    offset, Kc = (None, None) if digital else (controller.offset, controller.Kc)
     act = arm.actuator
     ctrl_slice = (slice(int(act[0]), int(act[0]) + N_JOINTS)
                   if np.array_equal(act, np.arange(act[0], act[0] + N_JOINTS)) else act)
@@ -275,7 +313,7 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
         for k in range(n):
             z[:nq] = d.qpos
             z[nq:] = d.qvel
-            u = offset[k] - Kc @ z
+            u = controller.torque(k, z) if digital else offset[k] - Kc @ z
             Z[k] = z
             U[k] = u
             if k % 10 == 0:
@@ -291,7 +329,8 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
                 progress.update(k)
     wall = time.perf_counter() - t0
     done = n if failure is None else failure[3]
-    return LoopResult(Z[:done], U[:done], done, wall, failure and failure[:3])
+    sat = controller.saturated.copy() if digital else None
+    return LoopResult(Z[:done], U[:done], done, wall, failure and failure[:3], sat)
 
 
 def _failure(k, t, e, u, warn, limit):
@@ -358,9 +397,8 @@ def initial_state(arm: Arm, ff: ffm.Feedforward, how: str) -> None:
 
 def simulate(config: ScenarioConfig, des: Design, *, quiet: bool = True):
     """Run the closed loop of a design; returns ``(results, loop)``."""
-    robot = config.robot
-    arm = Arm(build_model(robot), robot, config.simulation.spring)
-    ctl = Controller(arm, des.K, des.feedforward, config.control.feedback)
+    robot, cc = config.robot, config.control
+    arm, ctl = loop_controller(config, des)
     initial_state(arm, des.feedforward, config.simulation.initial_state)
     bar = Progress("simulate", len(des.feedforward.t), quiet=quiet)
     loop = closed_loop(arm, ctl, des.nsub, config.simulation.divergence_error, bar)
@@ -368,7 +406,35 @@ def simulate(config: ScenarioConfig, des: Design, *, quiet: bool = True):
         bar.done()
     elif not quiet:
         sys.stderr.write("\n")
-    return results_from(arm, loop, des.feedforward, des.trajectory), loop
+    # ---- torque limits, sensors: applied torques, saturation, readings and estimates ----
+    tau_max = torque_limits(robot) if cc.torque_limits else None
+    if tau_max is not None and loop.saturated is None:     # MuJoCo clamped the commands
+        loop = loop._replace(saturated=(np.abs(loop.tau_w) > tau_max).sum(axis=0),
+                             tau_w=np.clip(loop.tau_w, -tau_max, tau_max))
+    results = results_from(arm, loop, des.feedforward, des.trajectory)
+    if getattr(ctl, "digital", False):
+        est = velocity_estimates(ctl, loop.n)
+        results.update(q_w_meas=ctl.readings[:loop.n, :6].copy(),
+                       q_meas=ctl.readings[:loop.n, 6:].copy(),
+                       dq_w_est=est[:, :, 1].copy(), dq_est=est[:, :, 3].copy())
+        loop = loop._replace(sensors=sensor_metrics(ctl, results, des.estimators,
+                                                    config.control_period))
+    return results, loop
+
+
+def loop_controller(config: ScenarioConfig, des: Design):
+    """The arm (with the current-loop lag and torque limits of ``control``) and the
+    controller of a design: the precomputed state feedback for exact states without delay
+    (the report), else the :class:`~ur5_hd.control.digital.DigitalController`."""
+    robot, cc = config.robot, config.control
+    arm = Arm(drive_model(robot, cc.current_loop_bandwidth), robot, config.simulation.spring)
+    tau_max = torque_limits(robot) if cc.torque_limits else None
+    limit_torques(arm, tau_max)
+    if des.estimators is None and des.delay == 0:
+        return arm, Controller(arm, des.K, des.feedforward, cc.feedback)
+    ctl = DigitalController(arm, des.K, des.feedforward, des.estimators,
+                            encoders(cc.sensors), des.delay, tau_max, cc.feedback)
+    return arm, ctl
 
 
 def design_summary(des: Design, J_identified=None) -> dict:
@@ -407,6 +473,26 @@ def design_summary(des: Design, J_identified=None) -> dict:
     return out
 
 
+def loop_metrics(config: ScenarioConfig, loop: LoopResult) -> dict:
+    """metrics.json entries of the loop as it runs on the arm: the sensors in use and their
+    errors, the delay, the current loop, and per joint the time the motor torque was at its
+    limit (robot.limits.torque / N)."""
+    cc = config.control
+    out = {"sensors_preset": cc.sensors.preset or "mapping",
+           "velocity_estimator": cc.sensors.estimator,
+           "delay_samples": cc.delay_samples,
+           "current_loop_bandwidth_Hz": cc.current_loop_bandwidth}
+    if cc.torque_limits:
+        sat = np.zeros(N_JOINTS) if loop.saturated is None else np.asarray(loop.saturated)
+        out["torque_saturation"] = {
+            "limit_motor_Nm": torque_limits(config.robot).tolist(),
+            "time_s": (sat * config.control_period).tolist(),
+            "fraction_of_run": (sat / max(loop.n, 1)).tolist()}
+    if loop.sensors:
+        out["sensors"] = loop.sensors
+    return out
+
+
 def format_design(des: Design, J_identified=None) -> str:
     """Human-readable K, poles and damping, and the coupled-plant check; a joint whose
     identified inertia ``J_identified[i]`` [kg m^2] is not positive is marked (fallback
@@ -422,6 +508,11 @@ def format_design(des: Design, J_identified=None) -> str:
               f" (= |identified {J_identified[i]:.4g}|: fallback, see warnings)")
         lines.append(f"  joint {i + 1}: J={des.J[i]:.4g} kg m^2{fb}  K=[{K}]")
         lines.append(f"           poles: {poles}")
+    if des.delay:
+        lines.append(f"  (dlqr on the model with {des.delay} period(s) of input delay: the last "
+                     f"{des.delay} K entries act on the stored torques)")
+    if des.estimators is not None:
+        lines += est_mod.format_estimators(des.estimators, des.feedforward.t[1] - des.feedforward.t[0])
     c = des.coupled
     k = int(np.argmax(c.max_magnitude))
     lines.append(f"coupled sampled closed loop (full flexible plant, {len(c.times)} poses): largest "
@@ -521,6 +612,7 @@ def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False
                     "physics_steps_per_period": des.nsub,
                     "physics_timestep_s": config.robot.physics.timestep},
          "controller": design_summary(des, J_identified)}
+    m.update(loop_metrics(config, loop))
     m["warnings"] = (notes + coupled_notes(des.coupled, config.control.feedback)
                      + ([why] if why else []) + m.get("warnings", []))
     partial = loop.failure is not None

@@ -54,8 +54,24 @@ def s_plane(z: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
     return zeta, wn / (2 * np.pi)
 
 
+def delay_augmented(Ad: np.ndarray, Bd: np.ndarray, delay: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ZOH model with ``delay`` periods of input delay: state ``[x; u_(k-d) .. u_(k-1)]``
+    (the torques already computed, oldest first, the oldest acting in this period), input the
+    torque computed now, which acts ``delay`` periods later. ``delay = 0``: ``(Ad, Bd)``."""
+    if delay == 0:
+        return Ad, Bd
+    n = Ad.shape[0]
+    Aa = np.zeros((n + delay, n + delay))
+    Aa[:n, :n] = Ad
+    Aa[:n, n] = Bd[:, 0]
+    Aa[n:-1, n + 1:] = np.eye(delay - 1)
+    Ba = np.zeros((n + delay, 1))
+    Ba[-1, 0] = 1.0
+    return Aa, Ba
+
+
 def design_joint(model: JointModel, Q, R: float, period: float,
-                 link_feedback: bool = True) -> JointGain:
+                 link_feedback: bool = True, delay: int = 0) -> JointGain:
     """``control.dlqr`` on the ZOH model of one joint (gravity input dropped, seed 6.3).
 
     Args:
@@ -68,19 +84,33 @@ def design_joint(model: JointModel, Q, R: float, period: float,
             into the loop, so the joint is designed as the rigid motor + link inertia
             ``J_mw + J_i / N^2`` on the motor states ``[q_w, dq_w]`` (weights ``Q0 + Q2/N^2``,
             ``Q1 + Q3/N^2``: for a rigid joint q = q_w / N) and the link states get zero gain.
+        delay: Periods between the sample a torque is computed from and the period it acts in:
+            the dlqr runs on :func:`delay_augmented` (no weight on the stored torques) and
+            ``K`` has ``4 + delay`` entries, the last ones on the stored torques.
     """
     Q = np.asarray(Q, dtype=float)
     Ad, Bd = zoh(model.A, model.B_u, period)
+    zeros = np.zeros(delay)
     if link_feedback:
-        K = _dlqr(Ad, Bd, np.diag(Q), R)
+        Aa, Ba = delay_augmented(Ad, Bd, delay)
+        K = _dlqr(Aa, Ba, np.diag(np.concatenate([Q, zeros])), R)
     else:
-        N, Jt = model.N, model.J_mw + model.J / model.N**2
-        Ar = np.array([[0.0, 1.0], [0.0, -model.B_mw / Jt]])
-        Br = np.array([[0.0], [1.0 / Jt]])
-        Adr, Bdr = zoh(Ar, Br, period)
+        Adr, Bdr = rigid_zoh(model, period)
+        N = model.N
         Qr = np.diag([Q[0] + Q[2] / N**2, Q[1] + Q[3] / N**2])
-        K = np.concatenate([_dlqr(Adr, Bdr, Qr, R), [0.0, 0.0]])
+        Aa, Ba = delay_augmented(Adr, Bdr, delay)
+        Kr = _dlqr(Aa, Ba, np.diag(np.concatenate([np.diag(Qr), zeros])), R)
+        K = np.concatenate([Kr[:2], [0.0, 0.0], Kr[2:]])
     return analyse(model, K, period)
+
+
+def rigid_zoh(model: JointModel, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """ZOH model of the joint taken as rigid (motor + link inertia ``J_mw + J_i / N^2`` on
+    the motor side) on ``[q_w, dq_w]``."""
+    Jt = model.J_mw + model.J / model.N**2
+    Ar = np.array([[0.0, 1.0], [0.0, -model.B_mw / Jt]])
+    Br = np.array([[0.0], [1.0 / Jt]])
+    return zoh(Ar, Br, period)
 
 
 def _dlqr(Ad, Bd, Q, R) -> np.ndarray:
@@ -91,20 +121,23 @@ def _dlqr(Ad, Bd, Q, R) -> np.ndarray:
 
 
 def analyse(model: JointModel, K, period: float) -> JointGain:
-    """Closed-loop poles and damping of gain ``K`` (4,) on the ZOH model of one joint."""
+    """Closed-loop poles and damping of gain ``K`` (4 + delay,) on the ZOH model of one joint
+    (delay-augmented when ``K`` is longer than 4, :func:`delay_augmented`)."""
     K = np.asarray(K, dtype=float)
     Ad, Bd = zoh(model.A, model.B_u, period)
-    poles = np.linalg.eigvals(Ad - Bd @ K[None, :])
+    Aa, Ba = delay_augmented(Ad, Bd, K.size - 4)
+    poles = np.linalg.eigvals(Aa - Ba @ K[None, :])
     poles = poles[np.argsort(-np.abs(poles), kind="stable")]
     zeta, f = s_plane(poles, period)
     return JointGain(K, poles, zeta, f, Ad, Bd)
 
 
-def design(models, Q, R, period: float, link_feedback=None) -> tuple[JointGain, ...]:
-    """Per-joint designs for six models, weights ``Q`` (6, 4), ``R`` (6,) and the per-joint
-    ``link_feedback`` flags (default all True)."""
+def design(models, Q, R, period: float, link_feedback=None, delay: int = 0) -> tuple[JointGain, ...]:
+    """Per-joint designs for six models, weights ``Q`` (6, 4), ``R`` (6,), the per-joint
+    ``link_feedback`` flags (default all True) and ``delay`` periods of input delay."""
     lf = [True] * len(models) if link_feedback is None else list(link_feedback)
-    return tuple(design_joint(m, q, r, period, f) for m, q, r, f in zip(models, Q, R, lf))
+    return tuple(design_joint(m, q, r, period, f, delay)
+                 for m, q, r, f in zip(models, Q, R, lf))
 
 
 def gain_matrix(gains) -> np.ndarray:
@@ -289,9 +322,21 @@ def measurement_matrix(arm) -> np.ndarray:
 
 
 def closed_loop_matrix(A, B, K, C) -> np.ndarray:
-    """``A - B Kc`` with ``Kc[i] = K[i] @ C[i]`` (the decentralised law u_i = -K_i x_i)."""
+    """``A - B Kc`` with ``Kc[i] = K[i] @ C[i]`` (the decentralised law u_i = -K_i x_i).
+
+    ``K`` may instead be a dynamic law ``(Ac, Bc, Cc, Dc)`` on MuJoCo's tangent state z
+    (:class:`ur5_hd.control.estimator.Law`: xi' = Ac xi + Bc z, u = Cc xi + Dc z; estimator
+    and delay states): the closed loop of ``[z; xi]`` is ``[[A + B Dc, B Cc], [Bc, Ac]]``."""
+    if isinstance(K, tuple):
+        Ac, Bc, Cc, Dc = K
+        return np.block([[A + B @ Dc, B @ Cc], [Bc, Ac]])
     Kc = np.einsum("ij,ijk->ik", K, C)
     return A - B @ Kc
+
+
+def _law_states(K) -> int:
+    """Number of controller states of ``K`` (0 for a static gain)."""
+    return K[0].shape[0] if isinstance(K, tuple) else 0
 
 
 def _classified_modes(arm, M, keep, locked):
@@ -324,7 +369,8 @@ def coupled_check(arm, K: np.ndarray, nsub: int, period: float, states, times,
 
     Args:
         arm: The flexible :class:`~ur5_hd.arm.Arm` (its data is overwritten).
-        K: (6, 4) gains for u = -K x.
+        K: (6, 4) gains for u = -K x, or a dynamic law ``(Ac, Bc, Cc, Dc)`` on the tangent
+            state (estimator and delay states: :func:`closed_loop_matrix`).
         nsub: Physics steps per control period.
         period: Control period [s] (for the frequencies).
         states: Iterable of ``(q, torsion, dq, dq_w, tau_w)`` linearisation points.
@@ -335,7 +381,8 @@ def coupled_check(arm, K: np.ndarray, nsub: int, period: float, states, times,
             rotors are stuck (with every rotor stuck the controller acts on nothing).
     """
     C = measurement_matrix(arm)
-    K = np.asarray(K, float)
+    K = K if isinstance(K, tuple) else np.asarray(K, float)
+    nc = _law_states(K)                                    # estimator + delay states
     states = list(states)
     L = (np.zeros((len(states), len(arm.drives)), bool) if locked is None
          else np.array([np.asarray(x, bool) for x in locked]).reshape(len(states), -1))
@@ -346,7 +393,8 @@ def coupled_check(arm, K: np.ndarray, nsub: int, period: float, states, times,
         arm.set_motor_torque(tau)
         A, B = sampled_plant(arm, nsub)
         kf = kept_states(arm)
-        z, cls = _classified_modes(arm, closed_loop_matrix(A, B, K, C), kf, None)
+        z, cls = _classified_modes(arm, closed_loop_matrix(A, B, K, C),
+                                   np.concatenate([kf, np.ones(nc, bool)]), None)
         zo, clso = _classified_modes(arm, A, kf, None)
         mags.append(np.abs(z[0]))
         worst.append(z[:keep])
@@ -357,8 +405,9 @@ def coupled_check(arm, K: np.ndarray, nsub: int, period: float, states, times,
         if lk.any():
             A, B = sampled_plant(arm, nsub, locked=lk)
             kl = kept_states(arm, lk)
-            Ml = closed_loop_matrix(A, B, K, C)[np.ix_(kl, kl)]
-            z, cls = _classified_modes(arm, Ml, kl, lk)
+            klc = np.concatenate([kl, np.ones(nc, bool)])
+            Ml = closed_loop_matrix(A, B, K, C)[np.ix_(klc, klc)]
+            z, cls = _classified_modes(arm, Ml, klc, lk)
             zo, clso = _classified_modes(arm, A[np.ix_(kl, kl)], kl, lk)
             c = max(c, _max_of(z, cls, 0))
             lm.append(_max_of(z, cls, 2))
