@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 import scipy.linalg
 
-from ur5_hd.control.estimator import JointEstimator
+from ur5_hd.control.estimator import joint_law
 from ur5_hd.control.lqr import measurement_matrix
 from ur5_hd.control.sensors import Encoders
 
@@ -76,86 +76,121 @@ class DigitalController:
         K = np.asarray(K, float) * (1.0 if feedback else 0.0)
         self.ff, self.enc, self.delay = ff, enc, int(delay)
         n = len(ff.t)
+        self.n = n
         self.u_hold = ff.u_hold
-        self.y_des = np.concatenate([ff.x_des[:, :, 0], ff.x_des[:, :, 2]], axis=1)  # (n, 12)
-        self.x_des = ff.x_des.reshape(n, -1)                                      # (n, 24)
+        self.exact = estimators is None
+        self.estimators = None if self.exact else tuple(estimators)
         self.noise = enc.noise(n)
         self.tau_max = (np.full(6, np.inf) if tau_max is None else np.asarray(tau_max, float))
-        nq = arm.model.nq
-        self._mq, self._sq, self._N = arm.motor_qpos, arm.spring_qpos, arm.ratio
-        self.exact = estimators is None
-        C = measurement_matrix(arm)                      # tangent z -> x (qpos part = qpos)
-        self.C_exact = C.reshape(24, -1)[:, :nq + arm.model.nv] if self.exact else None
+        nz = arm.model.nq + arm.model.nv
+        C = measurement_matrix(arm)[:, :, :nz]           # z -> x (hinges: qpos = tangent)
         d = self.delay
-        self.Ku = K[:, 4:4 + d]                          # (6, d) on the stored commands
+        ests = [None] * 6 if self.exact else list(self.estimators)
+        laws = [joint_law(K[i, :4 + d], ests[i], d) for i in range(6)]
+        if self.exact:   # input: the 24 exact states x, joint-major
+            self._P = C.reshape(24, nz)
+            self.y_des = ff.x_des.reshape(n, 24)
+            sel = [np.eye(24)[[4 * i + r for r in lw.rows]] for i, lw in enumerate(laws)]
+        else:            # input: the 12 readings [q_w (6), q (6)] = P z + noise, rounded
+            self._P = np.concatenate([C[:, 0], C[:, 2]])
+            self.y_des = np.concatenate([ff.x_des[:, :, 0], ff.x_des[:, :, 2]], axis=1)
+            sel = [np.eye(12)[[i if r == 0 else 6 + i for r in lw.rows]]
+                   for i, lw in enumerate(laws)]
+        ny = self._P.shape[0]
+        Ac = scipy.linalg.block_diag(*[lw.Ac for lw in laws])
+        nxi = Ac.shape[0]
+        Bc = np.vstack([lw.Bc @ S for lw, S in zip(laws, sel)]).reshape(nxi, ny)
+        Cc = scipy.linalg.block_diag(*[lw.Cc for lw in laws]).reshape(6, nxi)
+        Dc = np.vstack([lw.Dc @ S for lw, S in zip(laws, sel)])
+        #: one period: [xi'; u_fb] = big [xi; y] - big[:, xi:] y_des[k]
+        self.big = np.block([[Ac.reshape(nxi, nxi), Bc], [Cc, Dc]])
+        self._y_term = self.y_des @ self.big[:, nxi:].T
+        self.nxi = nxi
+        # at the torque limit the filter takes the torque that acts: xi' += B_sat (u - u_cmd)
+        self._B_sat = np.zeros((nxi, 6))
+        if not self.exact:
+            r0 = 0
+            for i, (lw, e) in enumerate(zip(laws, ests)):
+                self._B_sat[r0:r0 + e.n, i] = e.Bd[:, 0]
+                r0 += lw.Ac.shape[0]
+            self._ne = [e.n for e in ests]
+        self._offsets = np.cumsum([0] + [lw.Ac.shape[0] for lw in laws])
+        step = enc.step if not self.exact else np.zeros(ny)
+        self._quantise = bool((step > 0).any())
+        self._all = bool((step > 0).all())
+        self._step = np.where(step > 0, step, 1.0)
+        self._inv_step = 1.0 / self._step
+        self._noisy = bool((enc.noise_std > 0).any()) and not self.exact
+        self._lo, self._hi = -self.tau_max, self.tau_max
+        self.w = np.zeros(nxi + ny)                      # [xi; readings]
+        #: (n, nxi + ny) controller state and readings of each period; (n, 6) the commanded
+        #: torques before the limit [Nm, motor side]
+        self.W = np.zeros((n, nxi + ny))
+        self.commanded = np.zeros((n, 6))
+
+    @property
+    def readings(self) -> np.ndarray:
+        """(n, 12) encoder readings [q_w (6), q (6)] [rad] (exact: the true angles)."""
+        y = self.W[:, self.nxi:]
+        return y if not self.exact else np.concatenate([y[:, 0::4], y[:, 2::4]], axis=1)
+
+    @property
+    def saturated(self) -> np.ndarray:
+        """(6,) periods each joint's command exceeded its torque limit (so far)."""
+        return (np.abs(self.commanded) > self.tau_max).sum(axis=0)
+
+    def posterior(self, n: int) -> np.ndarray:
+        """(n, 6, 4) the estimated errors x - x_des of [q_w, dq_w, q, dq] the gain used in
+        the first n periods (exact: the true errors)."""
+        y = self.W[:n, self.nxi:] - self.y_des[:n]
         if self.exact:
-            self.Kx = scipy.linalg.block_diag(*[K[i, :4][None, :] for i in range(6)])  # (6, 24)
-            self.n_est = 0
-            self.expand = np.eye(24)
-        else:
-            ests: tuple[JointEstimator, ...] = tuple(estimators)
-            self.rows = np.concatenate([[i, 6 + i] if not e.rigid else [i]
-                                        for i, e in enumerate(ests)]).astype(int)
-            self.F = scipy.linalg.block_diag(*[np.eye(e.n) - e.M @ e.C for e in ests])
-            self.M = scipy.linalg.block_diag(*[e.M for e in ests])
-            self.Ad = scipy.linalg.block_diag(*[e.Ad for e in ests])
-            self.Bd = scipy.linalg.block_diag(*[e.Bd for e in ests])
-            self.expand = scipy.linalg.block_diag(*[e.expand for e in ests])   # (24, ne)
-            self.Kx = scipy.linalg.block_diag(*[K[i, :4][None, :] for i in range(6)]) @ self.expand
-            self.n_est = self.F.shape[0]
-        self.prior = np.zeros(self.n_est)
-        self.post = np.zeros(self.n_est if not self.exact else 24)
-        self.stored = np.zeros((d, 6))                   # oldest first
-        #: (n, 12) encoder readings [rad]; (n, 24 or ne) posterior error estimates
-        self.readings = np.zeros((n, 12))
-        self.estimates = np.zeros((n, self.post.size))
-        #: (6,) periods each joint's command exceeded its torque limit
-        self.saturated = np.zeros(6, dtype=np.int64)
-        self.n = n
+            return y.reshape(n, 6, 4)
+        out = np.zeros((n, 6, 4))
+        for i, e in enumerate(self.estimators):
+            prior = self.W[:n, self._offsets[i]:self._offsets[i] + e.n]
+            yi = y[:, [i, 6 + i]] if not e.rigid else y[:, [i]]
+            post = prior @ (np.eye(e.n) - e.M @ e.C).T + yi @ e.M.T
+            out[:, i] = post @ e.expand.T
+        return out
 
     def reset(self) -> None:
         """Start state: estimates on the reference, no stored commands (zero feedback)."""
-        self.prior[:] = 0.0
-        self.stored[:] = 0.0
-        self.saturated[:] = 0
+        self.w[:] = 0.0
+        self.commanded[:] = 0.0
 
     def torque(self, k: int, z: np.ndarray) -> np.ndarray:
         """Motor torques tau_w (6,) [Nm, motor side] acting in period k, from the state
         z = [qpos, qvel] (only the encoder readings of it unless ``estimator: exact``)."""
-        if self.exact:
-            post = self.C_exact @ z - self.x_des[k]
-            self.readings[k, :6] = post[0::4] + self.y_des[k, :6]
-            self.readings[k, 6:] = post[2::4] + self.y_des[k, 6:]
-        else:
-            th = z[self._mq]
-            x = np.concatenate([self._N * th, th - z[self._sq]])
-            r = self.enc.read(x, self.noise[k])
-            self.readings[k] = r
-            post = self.F @ self.prior + self.M @ (r - self.y_des[k])[self.rows]
-        self.estimates[k] = post
-        u_cmd = -(self.Kx @ post)
-        if self.delay:
-            u_cmd -= (self.Ku * self.stored.T).sum(axis=1)
-            u_act = self.stored[0].copy()
-            self.stored[:-1] = self.stored[1:]
-            self.stored[-1] = u_cmd
-        else:
-            u_act = u_cmd
-        u = self.u_hold[k] + u_act
-        over = np.abs(u) > self.tau_max
-        if over.any():
-            self.saturated += over
-            u = np.clip(u, -self.tau_max, self.tau_max)
-        if not self.exact:
-            self.prior = self.Ad @ post + self.Bd @ (u - self.u_hold[k])
+        w, nxi = self.w, self.nxi
+        r = w[nxi:]
+        np.matmul(self._P, z, out=r)
+        if self._noisy:
+            r += self.noise[k]
+        if self._quantise:
+            if self._all:
+                r *= self._inv_step
+                np.rint(r, out=r)
+                r *= self._step
+            else:
+                r[:] = self.enc.read(r, 0.0)
+        self.W[k] = w
+        out = self.big @ w
+        out -= self._y_term[k]
+        u = out[nxi:]
+        u += self.u_hold[k]
+        self.commanded[k] = u
+        if (np.abs(u) > self._hi).any():
+            uc = np.clip(u, self._lo, self._hi)
+            out[:nxi] += self._B_sat @ (uc - u)
+            u = uc
+        w[:nxi] = out[:nxi]
         return u
 
 
 def velocity_estimates(ctl: DigitalController, n: int) -> np.ndarray:
     """(n, 6, 4) the controller's posterior estimates of [q_w, dq_w, q, dq] over the first n
     periods (reference + estimated error) [rad, rad/s]."""
-    post = ctl.estimates[:n] @ ctl.expand.T if not ctl.exact else ctl.estimates[:n]
-    return ctl.ff.x_des[:n] + post.reshape(n, 6, 4)
+    return ctl.ff.x_des[:n] + ctl.posterior(n)
 
 
 def sensor_metrics(ctl: DigitalController, results: dict, estimators, period: float) -> dict:
