@@ -65,6 +65,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--video", action="store_true", help="also render DIR/video.mp4")
     p.set_defaults(handler="ur5_hd.simulation:cli_simulate")
 
+    p = sub.add_parser("analyze", help="analyses: frequency responses of every joint")
+    p.add_argument("analysis", choices=["frequency"])
+    _scenario_args(p)
+    p.add_argument("--time", type=float, default=0.0,
+                   help="pose: the reference at this time [s] (default 0, the start)")
+    p.add_argument("--no-plots", action="store_true", help="skip the Bode figures")
+    p.set_defaults(handler="ur5_hd.analysis.frequency:cli_analyze")
+
     p = sub.add_parser("plot", help="figures of a run into RUN/figures/")
     p.add_argument("--run", type=Path, required=True, help="a run folder written by simulate")
     p.add_argument("--quiet", action="store_true")

@@ -1,0 +1,1 @@
+"""Analyses of the arm and its controller beyond the time-domain run (frequency responses)."""
