@@ -19,7 +19,7 @@ model resonance and anti-resonance; Schroeder phases), updated every physics ste
 amplitude per line, scaled so that the 4-state model's torsion stays below 30 % of phi1 = T1
 / K1 even if every line added up in phase. The arm starts on the model's periodic
 steady state (the spring modes have almost no damping: joint 6's decays in ~30 s), settles
-for :data:`SETTLE` s, and one period is Fourier-analysed: ``H = Y / U`` at each line, with
+for :data:`SETTLE` s, and two periods are Fourier-analysed under a Hann window: ``H = Y / U`` at each line, with
 the input's zero-order hold over a physics step divided out (its half-step delay and sinc
 droop) and the output sampled after each step.
 
@@ -51,8 +51,9 @@ from ur5_hd.config import N_JOINTS
 LOCK_ARMATURE = 1e9
 #: Multisine period [s] (line spacing 1 / PERIOD = 0.25 Hz)
 PERIOD = 4.0
-#: Settling time before the analysed period [s]
+#: Settling time before the analysed periods [s]; periods analysed (Hann window)
 SETTLE = 1.0
+WINDOW_PERIODS = 2
 #: Excitation band [Hz]
 F_MIN, F_MAX = 1.0, 2000.0
 #: Lines of the logarithmic grid; lines per dense band; dense band half-width [1]
@@ -114,8 +115,9 @@ def resonances(freq, H_motor, H_link, f_r: float, f_a: float) -> tuple[float, fl
     N D(s) / k and H_motor / H_link = N (J s^2 + k) / k are polynomials, smooth across the
     lines, with real parts zero exactly at the undamped two-mass frequency and at
     sqrt(k / J)."""
-    return (crossing(freq, (1.0 / H_link).real, f_r),
-            crossing(freq, (H_motor / H_link).real, f_a))
+    with np.errstate(invalid="ignore", divide="ignore"):   # nan: an experiment not run
+        return (crossing(freq, (1.0 / H_link).real, f_r),
+                crossing(freq, (H_motor / H_link).real, f_a))
 
 
 # ---- the excitation --------------------------------------------------------------------
@@ -195,9 +197,9 @@ def measure_joint(arm, joint: int, pose: np.ndarray, model, freq: np.ndarray,
     a = Arm(mm, arm.robot)
     dt = mm.opt.timestep
     one = multisine(idx, amplitude, dt)
-    m_per = one.size
+    m_per = one.size * WINDOW_PERIODS                 # analysed samples
     n_settle = int(round(SETTLE / dt))
-    u_seq = np.tile(one, int(np.ceil((n_settle + m_per) / m_per)) + 1)
+    u_seq = np.tile(one, int(np.ceil((n_settle + m_per) / one.size)) + 1)
     # periodic steady state of the 4-state model at t = 0: x0 = Re sum_j X_j
     w = 2 * np.pi * freq
     U = _phasors(idx, amplitude)
@@ -250,14 +252,19 @@ def measure_joint(arm, joint: int, pose: np.ndarray, model, freq: np.ndarray,
             from ur5_hd.errors import SimulationError
             raise SimulationError(f"frequency experiment on joint {joint + 1}: MuJoCo warning "
                                   "during the multisine (unstable integration)")
+    # Hann window over WINDOW_PERIODS periods: a line at bin P k spreads only to the empty
+    # bins P k +- 1, so the periodic response stays exact, while the leakage of what is left
+    # of the start transient falls off as 1 / distance^3 instead of 1 / distance
+    win = np.hanning(m_per + 1)[:-1]
+    b = WINDOW_PERIODS * idx
     u_win = u_seq[n_settle:n_settle + m_per]
-    Uf = np.fft.rfft(u_win)[idx]
+    Uf = np.fft.rfft(u_win * win)[b]
     # the input is held over [t_n, t_n + dt): its fundamental is delayed by dt/2 and drooped
     # by sinc(w dt / 2); the output is sampled at t_n + dt
     zoh = np.exp(-1j * w * dt / 2) * np.sinc(w * dt / (2 * np.pi))
     out = np.exp(-1j * w * dt)
-    Hw = np.fft.rfft(y_w)[idx] * out / (Uf * zoh)
-    Hq = np.fft.rfft(y_q)[idx] * out / (Uf * zoh)
+    Hw = np.fft.rfft(y_w * win)[b] * out / (Uf * zoh)
+    Hq = np.fft.rfft(y_q * win)[b] * out / (Uf * zoh)
     return JointResponse(Hw, Hq, smax)
 
 
@@ -340,8 +347,10 @@ class FrequencyResult(NamedTuple):
 
 
 def analyze(config, *, use_cache: bool = True, quiet: bool = False, time_s: float = 0.0,
-            joints=None) -> FrequencyResult:
-    """Measure and model every joint's response at the reference pose at ``time_s`` [s]."""
+            joints=None, coupled: bool = True) -> FrequencyResult:
+    """Measure and model every joint's response at the reference pose at ``time_s`` [s]
+    (``joints``: a subset, 0-based; ``coupled`` False skips the coupled experiment, its
+    arrays stay zero and its frequencies nan)."""
     from ur5_hd import simulation as S
     from ur5_hd.arm import Arm
     from ur5_hd.control.estimator import joint_law
@@ -381,8 +390,9 @@ def analyze(config, *, use_cache: bool = True, quiet: bool = False, time_s: floa
         bar = Progress(f"frequency: joint {i + 1}", 2000, quiet=quiet)
         r = measure_joint(arm, i, pose, m, freq, idx, amp,
                           progress=lambda x: bar.update(int(1000 * x)))
-        c = measure_joint(arm, i, pose, m, freq, idx, amp, K=des.K, nsub=nsub,
-                          progress=lambda x: bar.update(1000 + int(1000 * x)))
+        c = (measure_joint(arm, i, pose, m, freq, idx, amp, K=des.K, nsub=nsub,
+                           progress=lambda x: bar.update(1000 + int(1000 * x))) if coupled
+             else JointResponse(np.full(n, np.nan + 0j), np.full(n, np.nan + 0j), np.nan))
         bar.done()
         out["H_motor_sim"][:, i], out["H_link_sim"][:, i] = r.H_motor, r.H_link
         out["H_motor_coupled"][:, i], out["H_link_coupled"][:, i] = c.H_motor, c.H_link
