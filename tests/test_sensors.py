@@ -20,6 +20,7 @@ from ur5_hd.control import lqr
 from ur5_hd.control.linear_model import joint_models, zoh
 from ur5_hd.control.sensors import Encoders, encoders, torque_limits
 from ur5_hd.errors import ConfigError
+from ur5_hd import simulation as S
 from ur5_hd.harmonic_drive import drives
 
 T = 1e-3
@@ -223,14 +224,20 @@ def test_current_loop_is_a_first_order_lag(robot):
 
 # ---- the loop ----------------------------------------------------------------------------
 
+def _design(cfg):
+    from ur5_hd.control.design import design
+    from ur5_hd.pipeline import inputs
+
+    inp = inputs(cfg)
+    g = inp.gravity_used
+    return design(cfg, inp.trajectory, inp.J, g.tau_g, tau_g_rates=g.rates)
+
+
 @pytest.fixture(scope="module")
 def realistic_run():
-    from ur5_hd import simulation as S
-
     sc = load_scenario(overrides=["control.sensors=realistic", "control.delay_samples=1"])
     cfg = sc.config
-    traj, _, _, J, _, tau_g, _ = S._inputs(cfg, True, True)
-    des = S.design(cfg, traj, J, tau_g)
+    des = _design(cfg)
     results, loop = S.simulate(cfg, des)
     return cfg, des, results, loop
 
@@ -266,14 +273,11 @@ def test_realistic_delayed_run_is_gated_stable_and_reports(realistic_run):
 
 def test_saturation_is_counted_and_applied():
     """Limits below the run's peak torques: the commands are clipped and the time counted."""
-    from ur5_hd import simulation as S
-
     sc = load_scenario(overrides=["control.sensors=realistic",
                                   "robot.limits.torque=[150, 29, 150, 28, 28, 28]",
                                   "control.stability_check=ignore"])
     cfg = sc.config
-    traj, _, _, J, _, tau_g, _ = S._inputs(cfg, True, True)
-    des = S.design(cfg, traj, J, tau_g)
+    des = _design(cfg)
     res, loop = S.simulate(cfg, des)
     lim = torque_limits(cfg.robot)
     assert (np.abs(res["tau_w"]) <= lim + 1e-15).all()

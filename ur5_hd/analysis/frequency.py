@@ -351,16 +351,18 @@ def analyze(config, *, use_cache: bool = True, quiet: bool = False, time_s: floa
     """Measure and model every joint's response at the reference pose at ``time_s`` [s]
     (``joints``: a subset, 0-based; ``coupled`` False skips the coupled experiment, its
     arrays stay zero and its frequencies nan)."""
-    from ur5_hd import simulation as S
     from ur5_hd.arm import Arm
+    from ur5_hd.control.design import design
     from ur5_hd.control.estimator import joint_law
     from ur5_hd.control.linear_model import joint_models
     from ur5_hd.harmonic_drive import drives
     from ur5_hd.model import build_model
+    from ur5_hd.pipeline import inputs
     from ur5_hd.progress import Progress, say
 
-    traj, _, _, J_id, _, tau_g, _ = S._inputs(config, use_cache, quiet)
-    des = S.design(config, traj, J_id, tau_g, use_cache=use_cache)
+    inp = inputs(config, use_cache, quiet)
+    traj, g = inp.trajectory, inp.gravity_used
+    des = design(config, traj, inp.J, g.tau_g, tau_g_rates=g.rates, use_cache=use_cache)
     k0 = int(np.clip(round(time_s / config.control_period), 0, len(traj.t) - 1))
     pose = np.asarray(traj.q[k0], float)
     arm = Arm(build_model(config.robot), config.robot)
@@ -493,41 +495,18 @@ def plot(res: FrequencyResult, folder: Path, size=(1500, 1000), dpi: int = 100) 
 
 def write(res: FrequencyResult, out: Path, overwrite: bool, config, figures: bool = True) -> Path:
     """``out/frequency.npz``, ``out/frequency.json`` and ``out/figures/bode_joint{i}.png``,
-    staged in a hidden sibling and renamed into place (marker ``kind: frequency``)."""
-    import shutil
+    staged and renamed into place (:func:`ur5_hd.io.staged_output_dir`, kind
+    ``frequency``)."""
+    from ur5_hd.io import atomic_savez, atomic_write_json, staged_output_dir
 
-    from ur5_hd.io import (atomic_savez, atomic_write_json, make_temp_output_dir,
-                           replace_output_dir)
-
-    tmp = make_temp_output_dir(out, "frequency")
-    try:
-        atomic_savez(tmp / "frequency.npz", freq_hz=res.freq_hz, pose_q=res.pose_q,
+    with staged_output_dir(out, "frequency", overwrite) as stage:
+        atomic_savez(stage / "frequency.npz", freq_hz=res.freq_hz, pose_q=res.pose_q,
                      J_kg_m2=res.J, J_free_kg_m2=res.J_free, H_motor_sim=res.H_motor_sim,
                      H_motor_model=res.H_motor_model, H_link_sim=res.H_link_sim,
                      H_link_model=res.H_link_model, H_motor_coupled=res.H_motor_coupled,
                      H_link_coupled=res.H_link_coupled)
-        atomic_write_json(tmp / "frequency.json", res.summary)
+        atomic_write_json(stage / "frequency.json", res.summary)
         if figures:
             oc = config.output
-            plot(res, tmp / "figures", oc.figure_size_px, oc.figure_dpi)
-        replace_output_dir(tmp, out, overwrite)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+            plot(res, stage / "figures", oc.figure_size_px, oc.figure_dpi)
     return out
-
-
-def cli_analyze(args) -> int:
-    """``ur5-hd analyze frequency``."""
-    from ur5_hd.config import load_scenario
-    from ur5_hd.io import check_output_dir, timestamped
-
-    sc = load_scenario(args.config, args.overrides)
-    out = Path(args.out) if args.out is not None else timestamped(f"frequency-{sc.config.name}")
-    check_output_dir(out, args.overwrite)
-    t0 = time.perf_counter()
-    res = analyze(sc.config, use_cache=not args.no_cache, quiet=args.quiet, time_s=args.time)
-    write(res, out, args.overwrite, sc.config, figures=not args.no_plots)
-    print(f"analyzed {len(res.summary['joints'])} joints in {time.perf_counter() - t0:.1f} s; "
-          f"wrote {out}")
-    return 0
