@@ -7,7 +7,13 @@ stepping of the same flexible model for the same number of physics steps without
 (one ``mj_step(nstep)`` call per control period, as the loop does), measured in the same run.
 Inputs (trajectory, identification) come from the cache; the design is not timed.
 
-    python scripts/bench_simulate.py [--repeat 5] [--set key=value ...]
+``--compare key=value`` (repeatable) also times a second loop, the scenario with those
+overrides added (e.g. the encoders, Kalman filter and delay:
+``--compare control.sensors=realistic --compare control.delay_samples=1``), interleaved
+with the first in every repeat, and prints the ratio of the two loops' wall times
+(per repeat and of the medians).
+
+    python scripts/bench_simulate.py [--repeat 5] [--set key=value ...] [--compare key=value ...]
 """
 
 from __future__ import annotations
@@ -22,7 +28,6 @@ from ur5_hd import pipeline
 from ur5_hd import simulation as S
 from ur5_hd.arm import Arm
 from ur5_hd.config import load_scenario
-from ur5_hd.control.controller import Controller
 from ur5_hd.control.design import design
 from ur5_hd.model import build_model
 
@@ -31,21 +36,31 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--set", dest="overrides", action="append", default=[])
+    ap.add_argument("--compare", action="append", default=[], metavar="KEY=VALUE")
     args = ap.parse_args()
     sc = load_scenario(None, args.overrides)
     cfg = sc.config
     inp = pipeline.inputs(cfg)
     traj = inp.trajectory
     des = design(cfg, traj, inp.J, inp.gravity_used.tau_g, tau_g_rates=inp.gravity_used.rates)
+    if args.compare:
+        cfg2 = load_scenario(None, args.overrides + args.compare).config
+        des2 = design(cfg2, traj, inp.J, inp.gravity_used.tau_g,
+                      tau_g_rates=inp.gravity_used.rates)
     n = len(traj.t)
-    loop_t, bare_t = [], []
-    for _ in range(args.repeat):
-        arm = Arm(build_model(cfg.robot), cfg.robot, cfg.simulation.spring)
-        ctl = Controller(arm, des.K, des.feedforward, cfg.control.feedback)
-        S.initial_state(arm, des.feedforward, cfg.simulation.initial_state)
-        res = S.closed_loop(arm, ctl, des.nsub, cfg.simulation.divergence_error)
+    loop_t, bare_t, cmp_t = [], [], []
+
+    def run_loop(c, d):
+        arm, ctl = S.loop_controller(c, d)
+        S.initial_state(arm, d.feedforward, c.simulation.initial_state)
+        res = S.closed_loop(arm, ctl, d.nsub, c.simulation.divergence_error)
         assert res.failure is None, res.failure
-        loop_t.append(res.wall)
+        return res.wall
+
+    for _ in range(args.repeat):
+        loop_t.append(run_loop(cfg, des))
+        if args.compare:
+            cmp_t.append(run_loop(cfg2, des2))
         # bare MuJoCo: same model, same start, same steps, torques fixed, no Python control
         arm2 = Arm(build_model(cfg.robot), cfg.robot, cfg.simulation.spring)
         S.initial_state(arm2, des.feedforward, cfg.simulation.initial_state)
@@ -69,6 +84,12 @@ def main() -> None:
     print(f"ratio loop / bare: median {statistics.median(ratios):.3f} "
           f"(per-run {', '.join(f'{r:.3f}' for r in ratios)})")
     print(f"Python overhead per control period: {(lm - bm) / n * 1e6:.1f} us")
+    if args.compare:
+        cm = statistics.median(cmp_t)
+        r2 = [b / a for a, b in zip(loop_t, cmp_t)]
+        print(f"with {' '.join(args.compare)}: median {cm:.3f} s (min {min(cmp_t):.3f}, max "
+              f"{max(cmp_t):.3f}); ratio to the first loop: medians {cm / lm:.3f}, per repeat "
+              f"median {statistics.median(r2):.3f} ({', '.join(f'{r:.3f}' for r in r2)})")
 
 
 if __name__ == "__main__":
