@@ -11,7 +11,7 @@ import scipy.linalg
 from ur5_hd.arm import Arm
 from ur5_hd.config import load_scenario
 from ur5_hd.control import lqr
-from ur5_hd.control.linear_model import joint_model, joint_models, zoh
+from ur5_hd.control.linear_model import JointModel, joint_model, joint_models, zoh
 from ur5_hd.harmonic_drive import drives
 from ur5_hd.model import build_model
 from ur5_hd.identification.rig import steps_per_period
@@ -63,17 +63,52 @@ def test_gain_solves_the_discrete_riccati_equation(robot):
                                np.sort_complex(np.linalg.eigvals(Ad - Bd @ K[None, :])), rtol=1e-6)
 
 
-def test_scalar_lqr_oracle():
-    """Scalar x+ = a x + b u: P solves P = q + a^2 P - (a b P)^2 / (r + b^2 P) in closed
-    form, K = a b P / (r + b^2 P); control.dlqr (what design_joint calls) agrees."""
-    a, b, q, r = 1.02, 0.5, 3.0, 0.7
-    # b^2 P^2 + (r - a^2 r - q b^2) P - q r = 0
-    A2, B2, C2 = b**2, r - a**2 * r - q * b**2, -q * r
-    P = (-B2 + np.sqrt(B2**2 - 4 * A2 * C2)) / (2 * A2)
-    K_oracle = a * b * P / (r + b**2 * P)
-    K, S, E = control.dlqr(np.array([[a]]), np.array([[b]]), np.array([[q]]), np.array([[r]]))
-    assert np.isclose(float(np.asarray(K).ravel()[0]), K_oracle, rtol=1e-10)
-    assert np.isclose(float(np.asarray(S).ravel()[0]), P, rtol=1e-10)
+def _scalar_plant(alpha: float, beta: float) -> JointModel:
+    """A first-order continuous plant x' = alpha x + beta u in JointModel form (design_joint
+    reads A and B_u only)."""
+    return JointModel(np.array([[alpha]]), np.array([[beta, 0.0]]), 0.0, 0.0, 0.0, 1.0, 1.0)
+
+
+def _scalar_dlqr(a: float, b: float, q: float, r: float) -> tuple[float, float]:
+    """Closed form of the scalar discrete LQR x+ = a x + b u, cost sum q x^2 + r u^2: the
+    DARE P = q + a^2 P - (a b P)^2 / (r + b^2 P) is the quadratic
+    b^2 P^2 + (r - a^2 r - q b^2) P - q r = 0, whose positive root is the stabilising
+    solution; K = a b P / (r + b^2 P). Returns (K, P)."""
+    c2, c1, c0 = b**2, r - a**2 * r - q * b**2, -q * r
+    P = (-c1 + np.sqrt(c1**2 - 4 * c2 * c0)) / (2 * c2)
+    return a * b * P / (r + b**2 * P), P
+
+
+@pytest.mark.parametrize("alpha", [20.0, 0.0, -50.0])   # unstable, integrator, stable [1/s]
+def test_design_joint_equals_the_scalar_closed_form(alpha):
+    """The package's design (ZOH + discrete LQR + pole analysis) on x' = alpha x + beta u:
+    the ZOH is a = e^(alpha T), b = beta (e^(alpha T) - 1) / alpha (b = beta T for
+    alpha = 0), K and the pole a - b K follow from the closed-form DARE. Two limits that do
+    not use the closed form: cheap control (r -> 0) is dead-beat, K -> a / b, pole -> 0;
+    expensive control (r -> oo) mirrors an unstable pole into the unit circle,
+    K -> (a - 1/a) / b, pole -> 1 / a, and leaves a stable plant nearly alone,
+    K -> a b q / (r (1 - a^2)). With x = b^2 P / r the DARE reads
+    x^2 + (1 - a^2 - e) x - e = 0, e = q b^2 / r, so the expensive limits hold to relative
+    order e / (a^2 - 1)^2 (1e-6 at r = 1e4, alpha = 20 /s) and the cheap one to order r."""
+    beta, T, q, r = 3.0, 1e-3, 2.0, 0.5
+    a = np.exp(alpha * T)
+    b = beta * T if alpha == 0 else beta * (a - 1) / alpha
+    K, _ = _scalar_dlqr(a, b, q, r)
+    g = lqr.design_joint(_scalar_plant(alpha, beta), [q], r, T)
+    assert g.K.shape == (1,)
+    assert g.K[0] == pytest.approx(K, rel=1e-9)
+    assert g.poles[0] == pytest.approx(a - b * K, rel=1e-9)
+    assert abs(g.poles[0]) < 1
+    cheap = lqr.design_joint(_scalar_plant(alpha, beta), [q], 1e-12, T)
+    assert cheap.K[0] == pytest.approx(a / b, rel=1e-6) and abs(cheap.poles[0]) < 1e-6
+    if alpha != 0:       # (an integrator's expensive limit is K -> 0 at a pole -> 1)
+        dear = lqr.design_joint(_scalar_plant(alpha, beta), [q], 1e4, T)
+        if a > 1:
+            assert dear.K[0] == pytest.approx((a - 1 / a) / b, rel=1e-5)
+            assert dear.poles[0] == pytest.approx(1 / a, rel=1e-5)
+        else:
+            assert dear.K[0] == pytest.approx(a * b * q / (1e4 * (1 - a**2)), rel=1e-3)
+            assert dear.poles[0] == pytest.approx(a, rel=1e-5)
 
 
 def test_s_plane_of_known_poles():
@@ -188,6 +223,15 @@ def test_uniform_weights_stable_per_joint_diverge_coupled(arm, robot, control_cf
     assert chk.largest > 1.0
 
 
+def _settled_within_the_start(period: float) -> float:
+    """|z| per control period of a mode whose time constant is the default 1 s smooth start
+    (configs/default.yaml trajectory.ramp_time): the modes the controller acts on must decay
+    at least that fast, so that the start's transients are down by e^-3 when the steady-state
+    window opens 3 s in (ramp + one lap)."""
+    ramp_time = 1.0
+    return float(np.exp(-period / ramp_time))
+
+
 def test_largest_coupled_pole_is_the_aliased_wrist3_spring_mode(arm, robot, control_cfg, period, nsub,
                                                                 J_design):
     """With the default gains the slowest-decaying pole is wrist 3's spring mode: link 6
@@ -203,24 +247,15 @@ def test_largest_coupled_pole_is_the_aliased_wrist3_spring_mode(arm, robot, cont
     f_wrist = np.sqrt(4700 * (1 / 1e-4 + 1 / (100**2 * 0.091e-4))) / (2 * np.pi)
     alias = abs(f_wrist - 1000.0)
     assert np.all(np.abs(chk.worst_frequency - alias) < 0.1 * alias + 5)
-    assert 0.9999 < chk.largest < 1.0
-    assert chk.largest_controlled < 0.999
-
-
-def test_default_gains_have_margin(arm, robot, control_cfg, period, nsub,
-                                   J_design):
-    """Each joint's gain scaled by 1.5, or all of them by 1.3 or 0.5: still stable."""
-    c = control_cfg
-    g = lqr.design(joint_models(arm.drives, J_design), c.lqr_q, c.lqr_r, period,
-                   c.link_feedback)
-    K = lqr.gain_matrix(g)
-    st, t = _states(arm, robot)
-    for scale in (0.5, 1.3):
-        assert lqr.coupled_check(arm, K * scale, nsub, period, st, t).largest < 1.0, scale
-    for j in range(6):
-        Kj = K.copy()
-        Kj[j] *= 1.5
-        assert lqr.coupled_check(arm, Kj, nsub, period, st, t).largest < 1.0, j
+    assert chk.largest_controlled < chk.largest < 1.0
+    # Its physical damping: the reflected motor friction c = N^2 B_mw acts on the rotor,
+    # which takes the fraction J6 / (J6 + N^2 Jin) of the mode's kinetic energy, so the
+    # mode decays at sigma = c J6 / (2 N^2 Jin (J6 + N^2 Jin)) = 0.039 1/s and
+    # |z| = exp(-sigma T) = 0.99996 per period. The controller must not make it worse.
+    Jr, c6, J6 = 100**2 * 0.091e-4, 100**2 * 6.4e-4, 1e-4
+    z_physical = np.exp(-c6 * J6 / (2 * Jr * (J6 + Jr)) * period)
+    assert chk.largest <= z_physical
+    assert chk.largest_controlled < _settled_within_the_start(period)
 
 
 # ---- friction state: a joint whose rotor stands still ---------------------------------
@@ -315,8 +350,12 @@ def test_locked_variant_matches_the_true_friction_on_loop(moving, nsub, period):
     chk = _check_at(moving, [k], nsub, period)
     assert chk.locked[0].tolist() == [False] * 4 + [True, False]
     assert abs(chk.locked_frequency[0] - f_true) < 0.01 * f_true
-    # the coupling moves |z| away from 1 by ~1e-4: the check has it to 10 % of that
-    assert abs(chk.locked_mode[0] - z_true) < 0.1 * abs(z_true - 1) + 2e-6
+    # The coupling moves |z| away from 1 by ~6e-5 here: the growth rate ln|z| / T that the
+    # run prints (two significant digits) must be right to 1 %. The check linearises at the
+    # desired state, the true loop runs ~1e-4 rad off it (a relative change of the coupling
+    # of that order) and the central differences (eps = 1e-8) carry ~1e-8 round-off: both
+    # far below 1 % of 6e-5.
+    assert abs(chk.locked_mode[0] - z_true) < 0.01 * abs(z_true - 1)
     # the friction-free linearisation has no such undamped mode: it misses it
     free = lqr.coupled_check(arm, K, nsub, period, [(ff.q_des[k], ff.s_des[k], ff.dq_des[k],
                                                      ff.dq_w_des[k], ff.u_ff[k])], [0.0])
@@ -328,12 +367,36 @@ def test_default_design_stable_in_both_friction_states(moving, nsub, period):
     stuck, and the wrist-3 spring mode decays no slower than with the controller off."""
     chk = _check_at(moving, [900, 1500, 2100, 2700, 3300], nsub, period)
     assert chk.locked[:, 4].all()
-    assert chk.largest_controlled < 0.999
+    assert chk.largest_controlled < _settled_within_the_start(period)
     assert chk.wrist3_excess <= 0.0
     assert np.isfinite(chk.locked_mode).all()
     # with the controller off the arm itself is unstable (gravity on the flexible chain)
     off = _check_at(moving, [900, 1500, 2100, 2700, 3300], nsub, period, K=0 * moving[3])
     assert off.largest_controlled > 1.0
+
+
+#: gain scales of the README's margin claim: all gains by each of 0.5, 0.6, ..., 1.3
+ALL_GAINS_SCALES = np.round(np.arange(0.5, 1.31, 0.1), 2)
+#: and each single joint's gains by 1.5
+ONE_JOINT_SCALE = 1.5
+
+
+def test_default_gains_have_margin(moving, nsub, period):
+    """The margins the README states, checked by the run's own gate criterion (every mode
+    the controller acts on |z| < 1 in both friction states, the wrist-3 mode no worse than
+    with the controller off) at five poses along the default path: all gains scaled by
+    each of 0.5, 0.6, ..., 1.3, and each joint's gains alone by 1.5."""
+    K = moving[3]
+    ks = [900, 1500, 2100, 2700, 3300]
+    variants = [(f"all x {s:g}", K * s) for s in ALL_GAINS_SCALES]
+    for j in range(6):
+        Kj = K.copy()
+        Kj[j] *= ONE_JOINT_SCALE
+        variants.append((f"joint {j + 1} x {ONE_JOINT_SCALE:g}", Kj))
+    for name, Kv in variants:
+        chk = _check_at(moving, ks, nsub, period, K=Kv)
+        assert chk.largest_controlled < 1.0 and chk.wrist3_excess <= 0.0, (
+            name, chk.largest_controlled, chk.wrist3_excess)
 
 
 def test_feedback_false_does_not_trip_the_gate(moving):
