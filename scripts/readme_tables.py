@@ -35,12 +35,26 @@ SCHEMES = (
     ("abrupt", "`trajectory.start=abrupt` (the report's start)", ["trajectory.start=abrupt"]),
 )
 
+#: (folder name, scheme, sensors label, --set overrides) of the table of the loop as it runs
+#: on the arm: both schemes with ideal sensors, the realistic preset, and with one period of
+#: delay
+SENSOR_SCHEMES = tuple(
+    (f"{ff}_{tag}", label, sensors, [f"control.feedforward={ff}"] + sets)
+    for ff, label in (("report", "report"), ("inverse_dynamics", "inverse dynamics"))
+    for tag, sensors, sets in (
+        ("ideal", "ideal (default)", []),
+        ("realistic", "`control.sensors=realistic`", ["control.sensors=realistic"]),
+        ("realistic_delay", "realistic + `control.delay_samples=1`",
+         ["control.sensors=realistic", "control.delay_samples=1"])))
+
 
 def simulate(base: Path, overwrite: bool = False) -> None:
     """Run every scheme into ``base/<name>`` with ``ur5-hd simulate --no-plots --quiet``."""
     from ur5_hd.cli import main
 
-    for name, _, sets in SCHEMES:
+    runs = [(name, sets) for name, _, sets in SCHEMES]
+    runs += [(f"sensors_{name}", sets) for name, _, _, sets in SENSOR_SCHEMES]
+    for name, sets in runs:
         argv = ["simulate", "--no-plots", "--quiet", "--out", str(base / name)]
         argv += ["--overwrite"] if overwrite else []
         for s in sets:
@@ -51,8 +65,12 @@ def simulate(base: Path, overwrite: bool = False) -> None:
 
 def load(base: Path) -> dict[str, dict]:
     """metrics.json of every scheme's folder under ``base``, by scheme name."""
-    return {name: json.loads((base / name / "metrics.json").read_text())
-            for name, _, _ in SCHEMES}
+    out = {name: json.loads((base / name / "metrics.json").read_text())
+           for name, _, _ in SCHEMES}
+    out.update({f"sensors_{name}": json.loads((base / f"sensors_{name}" / "metrics.json")
+                                              .read_text())
+                for name, _, _, _ in SENSOR_SCHEMES})
+    return out
 
 
 def _g(x: float, digits: int = 3) -> str:
@@ -77,6 +95,31 @@ def results_row(label: str, m: dict) -> str:
     return (f"| {label} | **{_g(ss['position_error_mm']['max'])}** / "
             f"{_g(ss['position_error_mm']['rms'])} | {_g(whole['position_error_mm']['max'])} | "
             f"{_g(ss['orientation_error_mrad']['max'])} | {joint} |")
+
+
+def sensors_table(metrics: dict[str, dict]) -> str:
+    """Tracking of both schemes with ideal sensors, the realistic preset and one period of
+    delay, with the coupled check's largest controlled |z| and the speed estimates' RMS
+    error (largest over the joints, motor / link side)."""
+    lines = ["| scheme | sensors | workspace error, steady state max / RMS [mm] | joint RMS, "
+             "steady state [mrad] j1 ... j6 | coupled check: largest controlled \\|z\\| / "
+             "stuck-rotor mode growth [1/s] | speed estimate error RMS, worst joint, motor / "
+             "link [rad/s] |",
+             "|---|---|---|---|---|---|"]
+    for name, label, sensors, _ in SENSOR_SCHEMES:
+        m = metrics[f"sensors_{name}"]
+        ss = m["steady_state"]
+        c = m["controller"]["coupled_check"]
+        growth = c.get("stuck_rotor_spring_mode", {}).get("mean_growth_rate_per_s")
+        se = m.get("sensors", {}).get("speed_estimate_error_rms")
+        est = ("exact" if se is None else
+               f"{_g(max(se['motor_rad_s']), 2)} / {_g(max(se['link_rad_s']), 2)}")
+        joint = " ".join(_g(1e3 * x) for x in ss["joint_error_rad"]["rms"])
+        lines.append(f"| {label} | {sensors} | **{_g(ss['position_error_mm']['max'])}** / "
+                     f"{_g(ss['position_error_mm']['rms'])} | {joint} | "
+                     f"{c['largest_pole_magnitude_without_wrist3_spring_mode']:.4f} / "
+                     f"{'-' if growth is None else f'{growth:+.2f}'} | {est} |")
+    return "\n".join(lines)
 
 
 def limits_sentence(m: dict) -> str:
@@ -110,7 +153,7 @@ def blocks(metrics: dict[str, dict]) -> dict[str, str]:
     """Every README block, by marker name."""
     report = metrics["report"]
     return {"results": results_table(metrics), "limits": limits_sentence(report),
-            "margins": margins_sentence(report)}
+            "margins": margins_sentence(report), "sensors": sensors_table(metrics)}
 
 
 def _pattern(name: str) -> re.Pattern:
@@ -121,7 +164,7 @@ def _pattern(name: str) -> re.Pattern:
 def readme_blocks(text: str) -> dict[str, str]:
     """The text between each pair of markers in ``text`` (stripped), by marker name."""
     out = {}
-    for name in ("results", "limits", "margins"):
+    for name in ("results", "limits", "margins", "sensors"):
         found = _pattern(name).search(text)
         out[name] = found.group(2).strip() if found else None
     return out
