@@ -13,7 +13,7 @@ ideal:
     unit: Nm
     source: "unused with estimator: exact (the realistic preset's values)"
   process_noise_link_torque:
-    value: [100.0, 100.0, 100.0, 0.1, 0.1, 0.1]
+    value: [300.0, 100.0, 100.0, 0.1, 0.1, 0.1]
     unit: Nm
     source: "unused with estimator: exact (the realistic preset's values)"
   seed: 0
@@ -44,7 +44,7 @@ realistic:
     unit: Nm
     source: "Kalman design choice: the unmodelled motor torque, of the order of the Coulomb friction at the motor (1.15 Nm / N = 0.0115 Nm); joint 6: 1 Nm and above makes the filter fast enough to alias the wrist-3 spring mode (coupled check unstable)"
   process_noise_link_torque:
-    value: [100.0, 100.0, 100.0, 0.1, 0.1, 0.1]
+    value: [300.0, 100.0, 100.0, 0.1, 0.1, 0.1]
     unit: Nm
-    source: "Kalman design choice: the unmodelled link torque (the other joints' coupling and the controller's J_i being 1.7-9 x M_kk along the path). Tuned with the coupled check: joints 1-3 at 1 Nm are unstable on the coupled arm (|z| 1.009), 10 Nm with one period of delay (1.007); 100 Nm stable with and without delay"
+    source: "Kalman design choice: the unmodelled link torque (the other joints' coupling and the controller's J_i being 1.7-9 x M_kk along the path). Tuned with the coupled check and the joint loops of ur5-hd analyze frequency: joints 1-3 at 1 Nm are unstable on the coupled arm (|z| 1.009), at 10 Nm with one period of delay (1.007); 100 Nm is stable with and without delay, and joint 1 needs 300 Nm for its own loop (J_1 = M_11 along the path, one period of delay) to be stable"
   seed: 0

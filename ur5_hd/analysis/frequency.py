@@ -281,14 +281,21 @@ class Margins(NamedTuple):
     """Margins of one joint's sampled loop broken at the plant input.
 
     Attributes:
-        gain_margin: [1] (inf: none); gain_margin_dB; phase_margin_deg [deg];
-        gain_crossover_Hz, phase_crossover_Hz [Hz] (nan: none);
+        gain_margin: factor by which the loop gain may grow before instability [1] (inf:
+            none); gain_margin_dB.
+        gain_reduction_margin: factor below 1 to which it may shrink (0: none; a loop with a
+            lightly damped or unstable open-loop mode has one); gain_reduction_margin_dB.
+        phase_margin_deg: smallest phase margin over the gain crossovers [deg].
+        phase_crossover_Hz: frequency of the gain margin; gain_crossover_Hz: of the phase
+            margin [Hz] (nan: none).
         sensitivity_peak: max |1 / (1 + L)| [1]; sensitivity_peak_Hz [Hz].
         closed_loop_max_pole: largest |z| of the closed joint loop; closed_loop_stable.
     """
 
     gain_margin: float
     gain_margin_dB: float
+    gain_reduction_margin: float
+    gain_reduction_margin_dB: float
     phase_margin_deg: float
     phase_crossover_Hz: float
     gain_crossover_Hz: float
@@ -300,7 +307,8 @@ class Margins(NamedTuple):
 
 def loop_margins(model, law, period: float, n_grid: int = 20000) -> Margins:
     """Margins of the loop L = law o ZOH plant (4-state ``model``) broken at the plant
-    input; ``law`` is the joint's :class:`~ur5_hd.control.estimator.Law`."""
+    input; ``law`` is the joint's :class:`~ur5_hd.control.estimator.Law`. The crossovers are
+    python-control's (``stability_margins`` on the discrete loop, every crossing)."""
     import control
 
     from ur5_hd.control.linear_model import zoh
@@ -315,17 +323,25 @@ def loop_margins(model, law, period: float, n_grid: int = 20000) -> Margins:
     B = np.vstack([Bd, np.zeros((nc, 1))])
     Cl = -np.hstack([law.Dc @ Cy, law.Cc])          # L = -(u / v): negative feedback form
     L = control.ss(A, B, Cl, np.zeros((1, 1)), period)
-    stable = bool(np.abs(np.linalg.eigvals(A - B @ Cl)).max() < 1.0)   # u = -L-output
-    gm, pm, _, wpc, wgc, _ = control.stability_margins(L)
+    pole = float(np.abs(np.linalg.eigvals(A - B @ Cl)).max())    # closed: v = u = -Cl x
+    gm, pm, _, wpc, wgc, _ = (np.atleast_1d(np.asarray(x, float))
+                              for x in control.stability_margins(L, returnall=True))
+    hz = lambda x: float(x) / (2 * np.pi) if np.isfinite(x) and x > 0 else float("nan")  # noqa: E731
+    up = gm > 1
+    down = (gm < 1) & (gm > 0)
+    g_up = float(gm[up].min()) if up.any() else float("inf")
+    g_down = float(gm[down].max()) if down.any() else 0.0
+    w_pc = float(wpc[up][np.argmin(gm[up])]) if up.any() else float("nan")
+    k = int(np.argmin(np.abs(pm))) if pm.size else None
+    db = lambda g: float(20 * np.log10(g)) if 0 < g < np.inf else (float("inf") if g == np.inf else float("-inf"))  # noqa: E731
     w = np.linspace(1e-3, np.pi / period * (1 - 1e-9), n_grid)
     Lz = np.asarray(L(np.exp(1j * w * period))).ravel()
     S = np.abs(1.0 / (1.0 + Lz))
-    k = int(np.argmax(S))
-    hz = lambda x: float(x) / (2 * np.pi) if np.isfinite(x) and x > 0 else float("nan")  # noqa: E731
-    gm = float(gm) if gm is not None else float("inf")
-    return Margins(gm, float(20 * np.log10(gm)) if np.isfinite(gm) and gm > 0 else float("inf"),
-                   float(pm), hz(wpc), hz(wgc), float(S[k]), float(w[k] / (2 * np.pi)),
-                   float(np.abs(np.linalg.eigvals(A - B @ Cl)).max()), stable)
+    ks = int(np.argmax(S))
+    return Margins(g_up, db(g_up), g_down, db(g_down),
+                   float(pm[k]) if k is not None else float("inf"), hz(w_pc),
+                   hz(wgc[k]) if k is not None else float("nan"),
+                   float(S[ks]), float(w[ks] / (2 * np.pi)), pole, pole < 1.0)
 
 
 # ---- the command -------------------------------------------------------------------------
@@ -419,7 +435,8 @@ def analyze(config, *, use_cache: bool = True, quiet: bool = False, time_s: floa
             say(f"joint {i + 1}: J = M_kk = {Jk[i]:.4g} kg m^2; resonance model {f_r:.2f} Hz, sim "
                 f"{rs:.2f} Hz ({100 * (rs / f_r - 1):+.2f} %), coupled {rc:.2f} Hz; "
                 f"anti-resonance model {f_a:.2f} Hz, sim {as_:.2f} Hz, coupled {ac:.2f} Hz; "
-                f"GM {mg.gain_margin_dB:.1f} dB, PM {mg.phase_margin_deg:.1f} deg, "
+                f"GM {mg.gain_margin_dB:.1f} dB (down {mg.gain_reduction_margin_dB:.1f} dB), "
+                f"PM {mg.phase_margin_deg:.1f} deg, "
                 f"|S|max {mg.sensitivity_peak:.2f} ({time.perf_counter() - t0:.1f} s)")
     summary = {
         "pose_time_s": float(traj.t[k0]), "pose_q_rad": pose.tolist(),
