@@ -121,11 +121,11 @@ def _dlqr(Ad, Bd, Q, R) -> np.ndarray:
 
 
 def analyse(model: JointModel, K, period: float) -> JointGain:
-    """Closed-loop poles and damping of gain ``K`` (4 + delay,) on the ZOH model of one joint
-    (delay-augmented when ``K`` is longer than 4, :func:`delay_augmented`)."""
+    """Closed-loop poles and damping of gain ``K`` (n + delay,) on the ZOH model of one joint
+    with n states (delay-augmented when ``K`` is longer than n, :func:`delay_augmented`)."""
     K = np.asarray(K, dtype=float)
     Ad, Bd = zoh(model.A, model.B_u, period)
-    Aa, Ba = delay_augmented(Ad, Bd, K.size - 4)
+    Aa, Ba = delay_augmented(Ad, Bd, K.size - Ad.shape[0])
     poles = np.linalg.eigvals(Aa - Ba @ K[None, :])
     poles = poles[np.argsort(-np.abs(poles), kind="stable")]
     zeta, f = s_plane(poles, period)
