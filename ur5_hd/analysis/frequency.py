@@ -11,7 +11,7 @@ Experiment (per joint k, at a pose of the reference, by default its start):
   constant offset: the 4-state model has only the viscous B_mw, which stays);
 * **coupled**: the flexible model with the same gravity and friction settings, joint k
   excited open loop and the other five joints held at the pose by their LQR feedback (exact
-  states, 1 kHz zero-order hold, the run's gains).
+  states, no delay, 1 kHz zero-order hold, the run's weights).
 
 The motor torque of joint k is a periodic multisine (period :data:`PERIOD` s, lines on its
 1 / PERIOD grid: a logarithmic set from 1 Hz to 2 kHz plus dense bands around every joint's
@@ -62,6 +62,8 @@ N_LOG, N_DENSE, BAND = 80, 41, 0.15
 FINE_HZ = 3.0
 #: Largest torsion the excitation may cause by the model, as a fraction of phi1
 TORSION_FRACTION = 0.3
+#: Phase crossings of the loop below this frequency [Hz] are the rigid-body mode's (ignored)
+MARGIN_MIN_HZ = 0.5
 
 
 class JointResponse(NamedTuple):
@@ -327,8 +329,11 @@ def loop_margins(model, law, period: float, n_grid: int = 20000) -> Margins:
     gm, pm, _, wpc, wgc, _ = (np.atleast_1d(np.asarray(x, float))
                               for x in control.stability_margins(L, returnall=True))
     hz = lambda x: float(x) / (2 * np.pi) if np.isfinite(x) and x > 0 else float("nan")  # noqa: E731
-    up = gm > 1
-    down = (gm < 1) & (gm > 0)
+    # phase crossings below MARGIN_MIN_HZ belong to the free rigid-body mode near DC
+    # (|L| huge there): they are not a usable gain-reduction margin
+    real = wpc > 2 * np.pi * MARGIN_MIN_HZ
+    up = (gm > 1) & real
+    down = (gm < 1) & (gm > 0) & real
     g_up = float(gm[up].min()) if up.any() else float("inf")
     g_down = float(gm[down].max()) if down.any() else 0.0
     w_pc = float(wpc[up][np.argmin(gm[up])]) if up.any() else float("nan")
@@ -379,6 +384,16 @@ def analyze(config, *, use_cache: bool = True, quiet: bool = False, time_s: floa
     inp = inputs(config, use_cache, quiet)
     traj, g = inp.trajectory, inp.gravity_used
     des = design(config, traj, inp.J, g.tau_g, tau_g_rates=g.rates, use_cache=use_cache)
+    # the coupled experiment holds the other joints with the exact-state gains of the run's
+    # weights without delay (a delay-augmented gain applied at once would not be that loop)
+    import dataclasses
+
+    from ur5_hd.control.design import design_gains
+    from ur5_hd.control.lqr import gain_matrix
+
+    cc0 = dataclasses.replace(config.control, delay_samples=0)
+    K_coupled = gain_matrix(design_gains(dataclasses.replace(config, control=cc0), inp.J,
+                                         use_cache=use_cache))
     k0 = int(np.clip(round(time_s / config.control_period), 0, len(traj.t) - 1))
     pose = np.asarray(traj.q[k0], float)
     arm = Arm(build_model(config.robot), config.robot)
@@ -408,7 +423,7 @@ def analyze(config, *, use_cache: bool = True, quiet: bool = False, time_s: floa
         bar = Progress(f"frequency: joint {i + 1}", 2000, quiet=quiet)
         r = measure_joint(arm, i, pose, m, freq, idx, amp,
                           progress=lambda x: bar.update(int(1000 * x)))
-        c = (measure_joint(arm, i, pose, m, freq, idx, amp, K=des.K, nsub=nsub,
+        c = (measure_joint(arm, i, pose, m, freq, idx, amp, K=K_coupled, nsub=nsub,
                            progress=lambda x: bar.update(1000 + int(1000 * x))) if coupled
              else JointResponse(np.full(n, np.nan + 0j), np.full(n, np.nan + 0j), np.nan))
         bar.done()
@@ -445,7 +460,7 @@ def analyze(config, *, use_cache: bool = True, quiet: bool = False, time_s: floa
                             f"of {LOCK_ARMATURE:g} kg m^2 (link and motor angles fixed; the link "
                             "inertia joint k feels is M_kk to ~1e-8)",
             "coupled": "the other joints held at the pose by their LQR feedback (exact states, "
-                       "1 kHz zero-order hold); joint k open loop",
+                       "no delay, 1 kHz zero-order hold); joint k open loop",
             "gravity": "off (the 4-state model has no gravity stiffness; zero torsion, K1)",
             "friction": "Coulomb off (frictionloss and the constant offset); viscous B_mw on",
             "excitation": f"multisine, period {PERIOD:g} s, {n} lines {freq[0]:g}..{freq[-1]:g} "
