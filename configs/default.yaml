@@ -84,7 +84,8 @@ identification:
   # (rotor data only: collocated, hence stable for any link inertia).
   drive_bandwidth: {value: 20.0, unit: Hz, source: "design choice"}
   drive_damping: {value: 0.7, unit: "1", source: "design choice"}
-  # Gravity: configurations of the reference trajectory held at rest (evenly spaced samples).
+  # Gravity: configurations of the reference held at rest, evenly spaced in the path phase
+  # over one lap (the controller fits the gravity over the phase).
   hold_samples: 20
   hold_time: {value: 1.0, unit: s, source: "design choice: settling from unloaded springs (0.036 % of the largest torque)"}
   hold_read_window: {value: 0.05, unit: s, source: "design choice: averages out the residual spring oscillation"}

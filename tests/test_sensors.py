@@ -286,3 +286,20 @@ def test_saturation_is_counted_and_applied():
     np.testing.assert_array_equal(loop.saturated, hit)
     m = S.loop_metrics(cfg, loop)
     np.testing.assert_allclose(m["torque_saturation"]["time_s"], hit * cfg.control_period)
+
+
+def test_run_config_carries_the_preset_values():
+    """A run's resolved config (its config.yaml) carries the preset's values, so that a
+    rerun does not depend on configs/sensors.yaml: they equal the preset file's entries."""
+    import yaml
+
+    from ur5_hd.config import CONFIG_DIR, load_scenario
+
+    sc = load_scenario(overrides=["control.sensors=realistic"])
+    written = sc.resolved["control"]["sensors"]
+    preset = yaml.safe_load((CONFIG_DIR / "sensors.yaml").read_text())["realistic"]
+    for key, entry in preset.items():
+        value = entry["value"] if isinstance(entry, dict) else entry
+        got = written[key]["value"] if isinstance(written[key], dict) else written[key]
+        assert np.allclose(got, value) if not isinstance(value, str) else got == value, key
+    assert load_scenario(raw=sc.resolved).config == sc.config

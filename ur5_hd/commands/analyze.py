@@ -14,7 +14,15 @@ def cli_analyze(args) -> int:
     from ur5_hd.analysis.frequency import analyze, write
     from ur5_hd.io import check_output_dir, timestamped
 
+    import math
+
+    from ur5_hd.errors import ConfigError
+    from ur5_hd.trajectory import duration
+
     sc = load_scenario(args.config, args.overrides)
+    t_end = duration(sc.config.trajectory)
+    if not (math.isfinite(args.time) and 0.0 <= args.time <= t_end):
+        raise ConfigError("--time", args.time, f"a time on the reference, 0 .. {t_end:g} s")
     out = Path(args.out) if args.out is not None else timestamped(f"frequency-{sc.config.name}")
     check_output_dir(out, args.overwrite)
     t0 = time.perf_counter()

@@ -16,7 +16,7 @@ import numpy as np
 
 from ur5_hd import validation as v
 from ur5_hd.config.overrides import apply_overrides, error_source
-from ur5_hd.config.quantities import Unit, Vec3, Vec4, Vec6, read_yaml, section, validate
+from ur5_hd.config.quantities import Unit, Vec3, Vec4, Vec6, read_yaml, section, to_mapping, validate
 from ur5_hd.config.robot import CONFIG_DIR, RobotConfig
 from ur5_hd.errors import ConfigError
 
@@ -508,6 +508,11 @@ def load_scenario(path: str | Path | None = None, overrides: list[str] | None = 
     except ConfigError as exc:
         raise ConfigError(exc.key, exc.value, exc.allowed,
                           source=error_source(exc.key, overrides or [], path)) from None
+    sensors = raw.get("control", {}).get("sensors") if isinstance(raw.get("control"), dict) else None
+    if isinstance(sensors, str):
+        # the run folder's config.yaml carries the preset's values, not only its name: a
+        # rerun reproduces the run even after configs/sensors.yaml changes
+        raw["control"]["sensors"] = to_mapping(cfg.control.sensors)
     return Scenario(cfg, raw, Path(path))
 
 

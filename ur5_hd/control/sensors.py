@@ -10,9 +10,11 @@ Each joint has two encoders (a UR5 CB3 joint carries a motor-side and an output-
 A reading is ``round((x + n) / step) * step``: the true angle x plus white Gaussian noise n
 (standard deviation ``*_noise_std`` [rad]) quantised to the nearest count (step = 2 pi /
 counts [rad]; no rounding for null counts). The noise sequence of a run is drawn once from
-``seed`` (reruns are reproducible). With the noise at least a third of a step, the rounding
-error of a reading is uniform over one step whatever the signal (the noise dithers it):
-RMS step / sqrt(12), white, and independent of the noise; the Kalman filter takes the
+``seed`` (reruns are reproducible). With the noise at least half a step (the realistic
+preset's choice), the rounding error of a reading is close to uniform over one step whatever
+the signal (the noise dithers it): RMS step / sqrt(12) within a few per cent, nearly white
+and nearly independent of the noise (at a third of a step the RMS is off by up to 7 % and
+the error correlates with the noise); the Kalman filter takes the
 measurement variance ``step^2 / 12 + std^2`` (:attr:`SensorsConfig.motor_variance`).
 """
 

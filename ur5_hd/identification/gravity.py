@@ -14,7 +14,8 @@ Sign convention (stated once, here and in the README)::
 Model: ``tau_hold_model`` for every sample of the reference joint trajectory, by MuJoCo's
 inverse dynamics at zero velocity and acceleration (:func:`hold_torque_model`).
 
-Experiment: for ``hold_samples`` evenly spaced samples, the flexible arm (gravity on) is put
+Experiment: for ``hold_samples`` samples of the reference evenly spaced in the path phase
+over one lap, the flexible arm (gravity on) is put
 at ``q_ref`` with the torsions of an initial guess of the hold torques (``hold_start``: the
 model's, or zero -- unloaded springs, the arm released) and held by the rig's
 drive controller with an integral term on the link-angle error
@@ -51,9 +52,9 @@ from ur5_hd.identification import rig
 from ur5_hd.io import atomic_savez
 from ur5_hd.model import build_model
 from ur5_hd.progress import Progress
-from ur5_hd.trajectory import Phase
+from ur5_hd.trajectory import Phase, phase
 
-ALGORITHM = "gravity-2"
+ALGORITHM = "gravity-3"
 #: identification fields the gravity result provably does not depend on (the inertia
 #: experiment's settings and the choice of J_i; tests/test_identification.py checks the
 #: result is unchanged when they change); every other field is in the key
@@ -139,9 +140,18 @@ def hold_pose(arm: Arm, config: ScenarioConfig, q_ref: np.ndarray, tau_guess: np
     return acc / n_read
 
 
-def measured_indices(n: int, count: int) -> np.ndarray:
-    """Indices of ``count`` evenly spaced samples of ``n`` (first and last included)."""
-    return np.unique(np.linspace(0, n - 1, min(count, n)).round().astype(int))
+def measured_indices(phi: np.ndarray, count: int) -> np.ndarray:
+    """Indices of ``count`` samples of the reference evenly spaced in the path phase ``phi``
+    [rad] over one lap (or over the phase the reference covers, if less): the controller's
+    gravity is a fit over the phase, so the poses must cover the lap however many laps the
+    run has (samples evenly spaced in time can leave half the ellipse unmeasured)."""
+    phi = np.asarray(phi, dtype=float)
+    rel = np.abs(phi - phi[0])                    # non-decreasing along the reference
+    span = min(2 * np.pi, float(rel[-1]))
+    last = span if span < 2 * np.pi else span * (1 - 1 / max(count, 1))
+    targets = np.linspace(0.0, last, min(count, len(phi)))
+    idx = np.searchsorted(rel, targets, side="left").clip(0, len(phi) - 1)
+    return np.unique(idx)
 
 
 def cache_key(config: ScenarioConfig, trajectory) -> str:
@@ -157,7 +167,7 @@ def _compute(config: ScenarioConfig, trajectory, quiet: bool) -> dict[str, np.nd
     t = np.asarray(trajectory.t, dtype=float)
     q = np.asarray(trajectory.q, dtype=float)
     tau_model = hold_torque_model(config.robot, q)
-    idx = measured_indices(len(t), config.identification.hold_samples)
+    idx = measured_indices(phase(config.trajectory, t).phi, config.identification.hold_samples)
     arm = rig.make_rig(config.robot, gravity=True)
     bar = Progress("identify gravity", len(idx), quiet=quiet)
     measured = np.empty((len(idx), N_JOINTS))
