@@ -84,7 +84,8 @@ identification:
   # (rotor data only: collocated, hence stable for any link inertia).
   drive_bandwidth: {value: 20.0, unit: Hz, source: "design choice"}
   drive_damping: {value: 0.7, unit: "1", source: "design choice"}
-  # Gravity: configurations of the reference trajectory held at rest (evenly spaced samples).
+  # Gravity: configurations of the reference held at rest, evenly spaced in the path phase
+  # over one lap (the controller fits the gravity over the phase).
   hold_samples: 20
   hold_time: {value: 1.0, unit: s, source: "design choice: settling from unloaded springs (0.036 % of the largest torque)"}
   hold_read_window: {value: 0.05, unit: s, source: "design choice: averages out the residual spring oscillation"}
@@ -156,6 +157,16 @@ control:
   # error | warn | ignore: a coupled pole the controller acts on with |z| >= 1 (rotors free or
   # stuck), or a wrist-3 spring mode the controller makes worse; not gated with feedback off
   stability_check: error
+  # The loop as it would run on the arm. sensors: a preset of configs/sensors.yaml (ideal:
+  # the report's exact angles and velocities; realistic: quantised, noisy encoders and a
+  # Kalman filter) or a mapping with the same keys.
+  sensors: ideal
+  delay_samples: 0                   # 1: the torque computed from sample k acts from sample k+1
+  torque_limits: true                # saturate tau_w at robot.limits.torque / N (motor side)
+  current_loop_bandwidth:
+    value: null
+    unit: Hz
+    source: "report: torque acts at once (null); a value adds a first-order current-loop lag"
   # inverse_dynamics only (the report scheme stays the report's): what the feedforward
   # compensates of the gear beyond the stiffness curve and friction, each where the robot's
   # model has it: flexspline damping (c ds_des/dt), hysteresis (the element inverted along the

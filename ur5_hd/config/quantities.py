@@ -280,8 +280,9 @@ def _locate(raw, loc) -> tuple[list, Any]:
 
 def _is_label(part: str) -> bool:
     """True for pydantic's union member labels in an error location (``literal['auto']``,
-    ``bool``, ``function-wrap[validate()]``, ...)."""
-    return part in ("bool", "int", "float", "str", "none") or "[" in part
+    ``bool``, ``function-wrap[validate()]``, a section class such as ``SensorsConfig``)."""
+    return (part in ("bool", "int", "float", "str", "none") or "[" in part
+            or (part.endswith("Config") and part.isidentifier()))
 
 
 def _allowed(err: dict, root, path: list, value) -> tuple[str, list]:

@@ -160,6 +160,13 @@ def format_design(des, J_identified=None) -> str:
               f" (= |identified {J_identified[i]:.4g}|: fallback, see warnings)")
         lines.append(f"  joint {i + 1}: J={des.J[i]:.4g} kg m^2{fb}  K=[{K}]")
         lines.append(f"           poles: {poles}")
+    if getattr(des, "delay", 0):
+        lines.append(f"  (dlqr on the model with {des.delay} period(s) of input delay: the last "
+                     f"{des.delay} K entries act on the stored torques)")
+    if getattr(des, "estimators", None) is not None:
+        from ur5_hd.control.estimator import format_estimators
+
+        lines += format_estimators(des.estimators, float(des.feedforward.t[1] - des.feedforward.t[0]))
     c = des.coupled
     k = int(np.argmax(c.max_magnitude))
     lines.append(f"coupled sampled closed loop (full flexible plant, {len(c.times)} poses): largest "
@@ -190,6 +197,19 @@ def format_metrics(m: dict) -> str:
                      f"RMS {x['position_error_mm']['rms']:.4f} mm; orientation max "
                      f"{x['orientation_error_mrad']['max']:.4f} mrad; joint RMS [mrad] "
                      + " ".join(f"{1e3 * v:.4f}" for v in e))
+    if m.get("sensors"):
+        se = m["sensors"]
+        err = se["speed_estimate_error_rms"]
+        pred = se.get("speed_estimate_error_predicted")
+        lines.append("speed estimate error RMS [rad/s] motor " + " ".join(f"{v:.3g}" for v in err["motor_rad_s"])
+                     + "; link " + " ".join(f"{v:.3g}" for v in err["link_rad_s"])
+                     + ("" if pred is None else " (filter's prediction: motor "
+                        + " ".join(f"{v:.3g}" for v in pred["motor_rad_s"]) + "; link "
+                        + " ".join(f"{v:.3g}" for v in pred["link_rad_s"]) + ")"))
+    sat = m.get("torque_saturation")
+    if sat and any(sat["time_s"]):
+        lines.append("motor torque at its limit [s] per joint: "
+                     + " ".join(f"{v:.3g}" for v in sat["time_s"]))
     tm = m["timing"]
     lines.append(f"loop: {tm['loop_wall_s']:.2f} s wall for {tm['simulated_s']:.2f} s simulated "
                  f"(real-time factor {tm['real_time_factor']:.2f})")
