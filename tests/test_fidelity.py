@@ -81,7 +81,7 @@ def test_seed_fidelity_reproduces_the_report_model_run(tmp_path, capsys):
 @pytest.fixture(scope="module")
 def full_runs(tmp_path_factory):
     """The default scenario (fidelity full) at the configured 50 us step and at 25 us."""
-    from ur5_hd.simulation import run_folder
+    from ur5_hd.pipeline import run_folder
 
     base = tmp_path_factory.mktemp("full")
     out = {}
