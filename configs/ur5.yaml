@@ -159,5 +159,11 @@ physics:
       not physical: MuJoCo refuses moving bodies without mass; the rotors add no mass
       (seed: the link masses include the gears), only their inertia, as reflected armature.
 
+# A payload (tool and load) on link 6, in the flange frame (DH frame 6): none by default.
+# Written {mass, com, inertia} as quantities (com and inertia default to zero: a point mass
+# at the flange), e.g. --set robot.payload.mass=3 --set "robot.payload.com=[0, 0, 0.05]".
+# The UR5 is rated for 5 kg (shared/reference/ur5_cb3.md).
+payload: null
+
 # Named keyframe 'home' of the model, and the IK's initial guess.
 home_deg: {value: [0.0, -90.0, 90.0, -90.0, -90.0, 0.0], unit: deg, source: UR5 "home" pose}

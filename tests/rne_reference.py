@@ -10,6 +10,10 @@ centre of mass, axes of frame i). Joint i turns about z_{i-1} through o_{i-1}.
 velocity/acceleration and the acceleration of each joint axis point, backward pass for the
 force and the moment about o_{i-1}, projected on z_{i-1}. Gravity is included as an upward
 acceleration -g of the base.
+
+A payload is a seventh rigid body fixed in frame 6 (mass, centre of mass in frame 6,
+inertia about it in frame 6's axes): it moves with link 6, so its inertial force and moment
+are added to link 6's in the backward pass.
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ def frames(dh, q) -> list[np.ndarray]:
     return out
 
 
-def rne(dh, links, q, dq, ddq, g) -> np.ndarray:
+def rne(dh, links, q, dq, ddq, g, payload=None) -> np.ndarray:
     """Joint torques [Nm] (6,) of the rigid arm.
 
     Args:
@@ -37,6 +41,8 @@ def rne(dh, links, q, dq, ddq, g) -> np.ndarray:
             CoM in frame i).
         q, dq, ddq: joint angles [rad], velocities [rad/s], accelerations [rad/s^2].
         g: gravity vector in frame 0 [m/s^2].
+        payload: None, or (mass [kg], com [m] (3,) in frame 6, inertia [kg m^2] (3, 3)
+            about its CoM in frame 6) of a body fixed to link 6.
     """
     H = frames(dh, q)
     w = np.zeros(3)
@@ -55,26 +61,37 @@ def rne(dh, links, q, dq, ddq, g) -> np.ndarray:
         ac = acc + np.cross(wd, rc) + np.cross(w, np.cross(w, rc))
         acc = acc + np.cross(wd, re) + np.cross(w, np.cross(w, re))
         Iw = R @ np.asarray(inertia) @ R.T
-        data.append((z, rc, re, mass, ac, Iw, w.copy(), wd.copy()))
+        extra = None
+        if i == 5 and payload is not None:
+            pm, pc, pI = payload
+            rp = R @ np.asarray(pc, float) + o_next - o     # payload CoM relative to o_5
+            ap = ac - np.cross(wd, rc) - np.cross(w, np.cross(w, rc)) \
+                + np.cross(wd, rp) + np.cross(w, np.cross(w, rp))
+            extra = (pm, rp, ap, R @ np.asarray(pI, float) @ R.T)
+        data.append((z, rc, re, mass, ac, Iw, w.copy(), wd.copy(), extra))
     tau = np.zeros(6)
     f_next = np.zeros(3)
     n_next = np.zeros(3)                             # moment about o_i from link i+1
     for i in reversed(range(6)):
-        z, rc, re, mass, ac, Iw, w, wd = data[i]
+        z, rc, re, mass, ac, Iw, w, wd, extra = data[i]
         f = mass * ac + f_next
         n = (Iw @ wd + np.cross(w, Iw @ w) + np.cross(rc, mass * ac)
              + n_next + np.cross(re, f_next))
+        if extra is not None:
+            pm, rp, ap, pI = extra
+            f = f + pm * ap
+            n = n + pI @ wd + np.cross(w, pI @ w) + np.cross(rp, pm * ap)
         tau[i] = n @ z
         f_next, n_next = f, n
     return tau
 
 
-def mass_matrix(dh, links, q) -> np.ndarray:
+def mass_matrix(dh, links, q, payload=None) -> np.ndarray:
     """M(q) [kg m^2] column by column: M e_k = rne(q, 0, e_k, g = 0)."""
-    return np.column_stack([rne(dh, links, q, np.zeros(6), np.eye(6)[k], np.zeros(3))
+    return np.column_stack([rne(dh, links, q, np.zeros(6), np.eye(6)[k], np.zeros(3), payload)
                             for k in range(6)])
 
 
-def gravity(dh, links, q, g) -> np.ndarray:
+def gravity(dh, links, q, g, payload=None) -> np.ndarray:
     """G(q) [Nm]: the torques that hold the arm at rest (rne with dq = ddq = 0)."""
-    return rne(dh, links, q, np.zeros(6), np.zeros(6), g)
+    return rne(dh, links, q, np.zeros(6), np.zeros(6), g, payload)

@@ -55,8 +55,12 @@ from ur5_hd.harmonic_drive import drives
 
 REPO_MODEL = Path(__file__).resolve().parent.parent / "models" / "ur5.xml"
 
-#: Visual groups: 0 floor, 1 base, 2 links, 3 rotors (hidden in the viewer by default)
+#: Visual groups: 0 floor, 1 base, 2 links (and the payload), 3 rotors (hidden in the
+#: viewer by default)
 GROUP_FLOOR, GROUP_BASE, GROUP_LINKS, GROUP_ROTORS = 0, 1, 2, 3
+
+#: Radius of the sphere that draws a payload at its centre of mass [m] (drawing only)
+PAYLOAD_MARKER_RADIUS = 0.03
 
 _COLORS = [(0.55, 0.6, 0.65, 1)] + [(0.20, 0.45, 0.75, 1), (0.75, 0.75, 0.78, 1)] * 3
 
@@ -159,6 +163,8 @@ def build_spec(robot: RobotConfig, *, flexible: bool = True) -> mujoco.MjSpec:
         parent = body
     parent.add_site(name="flange", pos=[0, 0, 0], quat=[1, 0, 0, 0], size=[0.01, 0, 0],
                     rgba=[1, 0.2, 0.2, 1], group=GROUP_LINKS)
+    if robot.payload is not None:
+        _add_payload(parent, robot.payload)
 
     if flexible:
         for i in range(N_JOINTS):
@@ -172,6 +178,28 @@ def build_spec(robot: RobotConfig, *, flexible: bool = True) -> mujoco.MjSpec:
         key = spec.add_key(name="home")
         key.qpos = home.tolist()
     return spec
+
+
+def _add_payload(link6: mujoco.MjsBody, payload) -> mujoco.MjsBody:
+    """The payload as body ``payload`` welded to ``link6`` at the flange (DH frame 6): its
+    mass [kg], centre of mass [m] and inertia about it [kg m^2], drawn as a sphere at the
+    centre of mass (links' visual group; no mass from the geom)."""
+    body = link6.add_body(name="payload", pos=[0, 0, 0])
+    body.mass = payload.mass
+    body.ipos = list(payload.com)
+    # principal axes: MuJoCo's fullinertia refuses a singular (point-mass, rod) inertia
+    moments, axes = np.linalg.eigh(np.array(payload.inertia, dtype=float))
+    if np.linalg.det(axes) < 0:
+        axes[:, 0] *= -1
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, axes.ravel())
+    body.inertia = np.clip(moments, 0.0, None).tolist()
+    body.iquat = quat.tolist()
+    body.explicitinertial = True
+    body.add_geom(name="payload_marker", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                  size=[PAYLOAD_MARKER_RADIUS, 0, 0], pos=list(payload.com),
+                  rgba=[0.85, 0.3, 0.2, 1], group=GROUP_LINKS)
+    return body
 
 
 # ---- one harmonic-drive joint: shared by the arm (build_spec) and the test rig -------------

@@ -32,15 +32,17 @@ def positive(key: str, value: float, *, strict: bool = True) -> float:
     return value
 
 
-def inertia_matrix(key: str, value) -> np.ndarray:
-    """Check a 3x3 inertia: symmetric, positive definite, principal moments obey the
+def inertia_matrix(key: str, value, *, definite: bool = True) -> np.ndarray:
+    """Check a 3x3 inertia: symmetric, positive definite (semi-definite when ``definite``
+    is False: a point mass has zero inertia about its centre), principal moments obey the
     triangle inequality (I1 + I2 >= I3 for every permutation)."""
     inertia = as_array(key, value, (3, 3))
     if not np.allclose(inertia, inertia.T, rtol=0, atol=1e-12 * max(1.0, np.abs(inertia).max())):
         raise ConfigError(key, value, "a symmetric 3x3 matrix")
     eig = np.linalg.eigvalsh(inertia)
-    if eig.min() <= 0:
-        raise ConfigError(key, value, f"a positive definite matrix (eigenvalues {eig.tolist()})")
+    if eig.min() <= 0 and (definite or eig.min() < -1e-12 * max(1.0, eig.max())):
+        kind = "positive definite" if definite else "positive semi-definite"
+        raise ConfigError(key, value, f"a {kind} matrix (eigenvalues {eig.tolist()})")
     tol = 1e-12 * eig.max()
     if eig[0] + eig[1] < eig[2] - tol:
         raise ConfigError(
