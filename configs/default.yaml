@@ -149,6 +149,10 @@ simulation:
     value: 0.1
     unit: rad
     source: "design choice: a joint error this large means the loop has diverged"
+  # converged: robot.physics.timestep / integrator (the stiffest mode converges) | fast:
+  # robot.physics.fast_timestep / fast_integrator (tracking, torques and poles converge;
+  # scripts/timestep_study.py --accuracy). Applies to every simulation of the run.
+  accuracy: converged
 
 output:
   # Figures (ur5-hd plot): PNG size [px] and resolution [dots per inch].

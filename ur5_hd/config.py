@@ -97,6 +97,8 @@ def _convert(tp, value, key: str):
             raise ConfigError(key, value, _type_name(tp))
         return value
     if origin in (Union, types.UnionType):
+        if isinstance(value, dict) and _dataclass_of(tp) is not None:
+            return from_mapping(_dataclass_of(tp), value, key)   # its own, precise errors
         for arg in typing.get_args(tp):
             try:
                 return _convert(arg, value, key)
@@ -282,6 +284,23 @@ class Link:
 
 
 @dataclass(frozen=True)
+class Payload:
+    """A rigid payload (tool and load) fixed to link 6, in the flange frame (= DH frame 6):
+    mass [kg], centre of mass [m] and inertia about the centre of mass [kg m^2] (zero unless
+    given: a point mass). The UR5 is rated for 5 kg (shared/reference/ur5_cb3.md)."""
+
+    mass: Annotated[float, Unit("kg")]
+    com: Annotated[Vec3, Unit("m")] = (0.0, 0.0, 0.0)
+    inertia: Annotated[Mat3, Unit("kg m^2")] = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    source: str = ""
+
+    def __post_init__(self):
+        v.positive("mass.value", self.mass, strict=False)
+        v.as_array("com.value", self.com, (3,))
+        v.inertia_matrix("inertia.value", self.inertia, definite=False)
+
+
+@dataclass(frozen=True)
 class GearSize:
     """Datasheet of one Harmonic Drive unit size (shared/reference/harmonic_drive_hfus.md)."""
 
@@ -367,10 +386,16 @@ class JointLimits:
 
 Integrator = Literal["Euler", "implicitfast", "implicit", "RK4", "discrete"]
 
+#: Integrators mjd_transitionFD (the coupled stability check) can linearise
+LINEARISABLE = ("Euler", "implicitfast", "implicit", "discrete")
+
 
 @dataclass(frozen=True)
 class Physics:
-    """Simulation physics. The timestep was chosen by scripts/timestep_study.py."""
+    """Simulation physics. ``timestep`` [s] / ``integrator`` converge the stiffest mode
+    (``simulation.accuracy: converged``); ``fast_timestep`` [s] / ``fast_integrator`` are the
+    cheapest setting whose tracking converges (``accuracy: fast``; null: the converged one).
+    Both were chosen by scripts/timestep_study.py."""
 
     gravity: Annotated[Vec3, Unit("m/s^2")]
     timestep: Annotated[float, Unit("s")]
@@ -380,16 +405,31 @@ class Physics:
     rotor_placeholder_mass: Annotated[float, Unit("kg")]
     #: MuJoCo noslip iterations: remove the soft frictionloss constraint's creep at standstill
     noslip_iterations: int = 1
+    fast_timestep: Annotated[float, Unit("s")] | None = None
+    fast_integrator: Integrator | None = None
     source: str = ""
+
+    @property
+    def converged(self) -> tuple[float, str]:
+        """The converged (timestep [s], integrator), also of a physics made fast by
+        :meth:`RobotConfig.at_accuracy`."""
+        return getattr(self, "_converged", (self.timestep, self.integrator))
 
     def __post_init__(self):
         v.positive("timestep.value", self.timestep)
+        if self.fast_timestep is not None:
+            v.positive("fast_timestep.value", self.fast_timestep)
+            if self.fast_timestep > 0.01:
+                raise ConfigError("fast_timestep.value", self.fast_timestep, "a step <= 0.01 s")
         if not 0 <= self.noslip_iterations <= 100:
             raise ConfigError("noslip_iterations", self.noslip_iterations,
                               "an integer 0..100 (0: the frictionloss constraint creeps)")
         if self.timestep > 0.01:
             raise ConfigError("timestep.value", self.timestep, "a step <= 0.01 s")
         v.positive("friction_solref_timeconst.value", self.friction_solref_timeconst)
+        if (self.fast_timestep is None) != (self.fast_integrator is None):
+            raise ConfigError("fast_timestep" if self.fast_timestep is None else "fast_integrator",
+                              None, "a value (fast_timestep and fast_integrator go together)")
         if not 0 < self.friction_solimp_impedance < 1:
             raise ConfigError("friction_solimp_impedance.value", self.friction_solimp_impedance,
                               "a number in (0, 1)")
@@ -412,6 +452,7 @@ class RobotConfig:
     limits: JointLimits
     physics: Physics
     home_deg: Annotated[Vec6, Unit("deg")]
+    payload: Payload | None = None
     name: str = "ur5_hd"
     source: str = ""
 
@@ -429,6 +470,37 @@ class RobotConfig:
     def home(self) -> np.ndarray:
         """Home configuration [rad]."""
         return np.deg2rad(self.home_deg)
+
+    def at_accuracy(self, accuracy: str) -> "RobotConfig":
+        """This robot with the physics step of ``simulation.accuracy`` = ``accuracy``:
+        ``converged`` keeps ``physics.timestep``/``integrator``, ``fast`` takes
+        ``physics.fast_timestep``/``fast_integrator`` (each null one: the converged value)."""
+        ph = self.physics
+        if accuracy == "converged":
+            return self
+        if accuracy != "fast":
+            raise ConfigError("simulation.accuracy", accuracy, "'converged' or 'fast'")
+        fast = dataclasses.replace(ph, timestep=ph.fast_timestep or ph.timestep,
+                                   integrator=ph.fast_integrator or ph.integrator)
+        if fast == ph:
+            return self
+        # remembered outside the fields (not in YAML, digests or comparisons): the coupled
+        # check falls back to it when the fast integrator cannot be linearised
+        object.__setattr__(fast, "_converged", ph.converged)
+        return dataclasses.replace(self, physics=fast)
+
+    def linearisable(self) -> "RobotConfig":
+        """This robot, or, if its integrator is not one mjd_transitionFD accepts
+        (:data:`LINEARISABLE`), the same robot with its converged physics step."""
+        ph = self.physics
+        if ph.integrator in LINEARISABLE:
+            return self
+        dt, integ = ph.converged
+        if integ not in LINEARISABLE:
+            raise ConfigError("robot.physics.integrator", integ,
+                              f"one that mjd_transitionFD linearises: {list(LINEARISABLE)}")
+        return dataclasses.replace(self, physics=dataclasses.replace(ph, timestep=dt,
+                                                                     integrator=integ))
 
     def gear(self, joint: int) -> GearSize:
         """Gear data of joint ``joint`` (0-based)."""
@@ -686,12 +758,16 @@ class SimulationConfig:
     run after the start ramp and the first ``steady_state_after_laps`` [1] laps at speed; it
     must last at least one lap, else metrics.json has ``steady_state: null`` and a warning.
     The run stops as diverged when a joint's tracking error exceeds ``divergence_error``
-    [rad], a state is not finite, or MuJoCo raises a warning."""
+    [rad], a state is not finite, or MuJoCo raises a warning. ``accuracy``: the physics
+    step of every simulation of the run (identification experiments, closed loop):
+    ``converged`` (robot.physics.timestep / integrator) or ``fast`` (fast_timestep /
+    fast_integrator), see :meth:`RobotConfig.at_accuracy`."""
 
     spring: Literal["native", "callback"]
     initial_state: Literal["reference", "rest"]
     steady_state_after_laps: Annotated[float, Unit("1")]
     divergence_error: Annotated[float, Unit("rad")]
+    accuracy: Literal["converged", "fast"] = "converged"
 
     def __post_init__(self):
         v.positive("steady_state_after_laps.value", self.steady_state_after_laps, strict=False)
@@ -757,6 +833,9 @@ class ScenarioConfig:
     def __post_init__(self):
         if not self.name or any(c in self.name for c in "/\\ "):
             raise ConfigError("name", self.name, "a non-empty name without spaces or slashes")
+        # The one place where the physics step of a run is chosen: every stage reads
+        # config.robot.physics (frozen dataclass, hence object.__setattr__).
+        object.__setattr__(self, "robot", self.robot.at_accuracy(self.simulation.accuracy))
 
     @property
     def control_period(self) -> float:
@@ -765,12 +844,21 @@ class ScenarioConfig:
         return self.trajectory.sample_period
 
 
-def _set_path(raw: dict, dotted: str, value, text: str) -> None:
-    """Set ``raw[a][b]...`` for ``a.b...``; quantities keep their unit (value replaced)."""
+def _set_path(raw: dict, dotted: str, value, text: str, root=None) -> None:
+    """Set ``raw[a][b]...`` for ``a.b...``; quantities keep their unit (value replaced).
+
+    A number in the path indexes a list, also the list inside a quantity
+    (``control.lqr_q.3.2``: row 3, column 2 of the weights). With the dataclass ``root``
+    the path may also name a key that is null or absent but has a default in the config
+    classes (``robot.payload.mass`` adds a payload; its other fields take their
+    defaults); a quantity created so gets its field's unit."""
     parts = dotted.split(".")
     node = raw
     for i, part in enumerate(parts):
         last = i == len(parts) - 1
+        if isinstance(node, dict) and "value" in node and "unit" in node \
+                and isinstance(node["value"], list) and part.lstrip("-").isdigit():
+            node = node["value"]                        # an index into a quantity's list
         if isinstance(node, list):
             try:
                 idx = int(part)
@@ -783,13 +871,51 @@ def _set_path(raw: dict, dotted: str, value, text: str) -> None:
             else:
                 node = node[idx]
             continue
+        here = ".".join(parts[:i + 1])
+        tp = _field_type(root, here) if root is not None else None
+        if isinstance(node, dict) and (part not in node or node[part] is None) and tp is not None:
+            if last:
+                node[part] = _wrap_unit(tp, value)
+                return
+            if _dataclass_of(tp) is not None:
+                node[part] = {}                         # an optional section, created
         if not isinstance(node, dict) or part not in node:
             known = sorted(node) if isinstance(node, dict) else []
-            raise ConfigError(".".join(parts[:i + 1]), text, f"an existing key; known here: {known}")
+            raise ConfigError(here, text, f"an existing key; known here: {known}")
         if last:
             node[part] = _merge_quantity(node[part], value)
         else:
             node = node[part]
+
+
+def _dataclass_of(tp):
+    """The config dataclass ``tp`` stands for (also inside ``X | None``), else None."""
+    tp = _unwrap(tp)
+    if dataclasses.is_dataclass(tp):
+        return tp
+    if typing.get_origin(tp) in (Union, types.UnionType):
+        found = [a for a in typing.get_args(tp) if dataclasses.is_dataclass(a)]
+        return found[0] if len(found) == 1 else None
+    return None
+
+
+def _unit_of(tp) -> str | None:
+    """The unit symbol of a quantity field type (also inside ``X | None``), else None."""
+    if typing.get_origin(tp) is Annotated:
+        unit = next((m for m in typing.get_args(tp)[1:] if isinstance(m, Unit)), None)
+        return unit.symbol if unit else _unit_of(typing.get_args(tp)[0])
+    if typing.get_origin(tp) in (Union, types.UnionType):
+        units = {u for a in typing.get_args(tp) if (u := _unit_of(a))}
+        return units.pop() if len(units) == 1 else None
+    return None
+
+
+def _wrap_unit(tp, value):
+    """``value`` for a new key of field type ``tp``: a quantity gets ``{value, unit}``."""
+    unit = _unit_of(tp)
+    if unit is None or (isinstance(value, dict) and "value" in value):
+        return value
+    return {"value": value, "unit": unit, "source": "--set"}
 
 
 def _merge_quantity(old, new):
@@ -820,7 +946,7 @@ def apply_overrides(raw: dict, overrides: list[str] | tuple[str, ...]) -> dict:
             raise ConfigError(key, text, "a YAML value", source=_set_source(item)) from None
         value = _coerce_numbers(_field_type(ScenarioConfig, key), value)
         try:
-            _set_path(raw, key, value, text)
+            _set_path(raw, key, value, text, ScenarioConfig)
         except ConfigError as exc:
             raise ConfigError(exc.key, exc.value, exc.allowed, source=_set_source(item)) from None
     return raw
@@ -842,6 +968,8 @@ def _field_type(cls, dotted: str):
     tp = cls
     for part in dotted.split("."):
         tp = _unwrap(tp)
+        if _dataclass_of(tp) is not None:
+            tp = _dataclass_of(tp)
         origin = typing.get_origin(tp)
         if dataclasses.is_dataclass(tp):
             hints = typing.get_type_hints(tp, include_extras=True)
