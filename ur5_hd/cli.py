@@ -65,6 +65,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--video", action="store_true", help="also render DIR/video.mp4")
     p.set_defaults(handler="ur5_hd.simulation:cli_simulate")
 
+    from ur5_hd.sweep.cli import add_parser as add_sweep
+
+    add_sweep(sub)
+
     p = sub.add_parser("plot", help="figures of a run into RUN/figures/")
     p.add_argument("--run", type=Path, required=True, help="a run folder written by simulate")
     p.add_argument("--quiet", action="store_true")

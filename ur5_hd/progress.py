@@ -9,8 +9,12 @@ import time
 class Progress:
     """A one-line progress bar: ``Progress("simulate", total).update(n)``."""
 
-    def __init__(self, label: str, total: int, quiet: bool = False, stream=None):
+    def __init__(self, label: str, total: int, quiet: bool = False, stream=None,
+                 eta: bool = False, start: int = 0):
+        """``eta``: also print the estimated time to the end [s], from the rate since the
+        start (``start`` items were done before it, e.g. the rows of a resumed sweep)."""
         self.label, self.total, self.quiet = label, max(int(total), 1), quiet
+        self.eta, self.start = eta, int(start)
         self.stream = stream or sys.stderr
         self.t0 = time.perf_counter()
         self._last = -1.0
@@ -30,6 +34,9 @@ class Progress:
         self._last = now
         bar = "#" * int(30 * frac)
         msg = f"{self.label}: [{bar:<30}] {100 * frac:5.1f}% {now - self.t0:6.1f} s"
+        if self.eta and 0 < frac < 1 and done > self.start:
+            left = (now - self.t0) / (done - self.start) * (self.total - done)
+            msg += f"  {done}/{self.total}, ETA {left:6.1f} s"
         self.stream.write(("\r" if self._tty else "") + msg + ("" if self._tty else "\n"))
         self.stream.flush()
 
