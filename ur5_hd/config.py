@@ -386,10 +386,6 @@ class JointLimits:
 
 Integrator = Literal["Euler", "implicitfast", "implicit", "RK4", "discrete"]
 
-#: Integrators mjd_transitionFD (the coupled stability check) can linearise
-LINEARISABLE = ("Euler", "implicitfast", "implicit", "discrete")
-
-
 @dataclass(frozen=True)
 class Physics:
     """Simulation physics. ``timestep`` [s] / ``integrator`` converge the stiffest mode
@@ -485,20 +481,17 @@ class RobotConfig:
         if fast == ph:
             return self
         # remembered outside the fields (not in YAML, digests or comparisons): the coupled
-        # check falls back to it when the fast integrator cannot be linearised
+        # check linearises the converged step (:meth:`converged_physics`)
         object.__setattr__(fast, "_converged", ph.converged)
         return dataclasses.replace(self, physics=fast)
 
-    def linearisable(self) -> "RobotConfig":
-        """This robot, or, if its integrator is not one mjd_transitionFD accepts
-        (:data:`LINEARISABLE`), the same robot with its converged physics step."""
+    def converged_physics(self) -> "RobotConfig":
+        """This robot with its converged physics step (itself unless made fast by
+        :meth:`at_accuracy`): what the coupled stability check linearises."""
         ph = self.physics
-        if ph.integrator in LINEARISABLE:
-            return self
         dt, integ = ph.converged
-        if integ not in LINEARISABLE:
-            raise ConfigError("robot.physics.integrator", integ,
-                              f"one that mjd_transitionFD linearises: {list(LINEARISABLE)}")
+        if (dt, integ) == (ph.timestep, ph.integrator):
+            return self
         return dataclasses.replace(self, physics=dataclasses.replace(ph, timestep=dt,
                                                                      integrator=integ))
 
@@ -1007,7 +1000,7 @@ def _coerce_numbers(tp, value):
         except ValueError:
             return value
     if origin in (Union, types.UnionType):
-        if float in typing.get_args(tp) and isinstance(value, str):
+        if float in [_unwrap(a) for a in typing.get_args(tp)] and isinstance(value, str):
             return _coerce_numbers(float, value)
         return value
     if origin is tuple and isinstance(value, list):

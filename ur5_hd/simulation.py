@@ -234,8 +234,17 @@ def design(config: ScenarioConfig, trajectory, J, tau_g, *, inertia=None,
     states = [(ff.q_des[k], ff.s_des[k], ff.dq_des[k], ff.dq_w_des[k], ff.u_ff[k]) for k in idx]
     stuck = [lqr.standstill(arm, ff.dq_w_des[k], ff.u_ff[k], ff.tau_link[k],
                             cc.friction_smoothing_speed) for k in idx]
-    coupled = lqr.coupled_check(arm, K, nsub, config.control_period, states, ff.t[idx],
-                                locked=stuck)
+    # The check is the plant's stability with this controller, independent of how fast the
+    # loop is simulated: it linearises the converged physics step (simulation.accuracy:
+    # fast may use RK4, which mjd_transitionFD cannot linearise, or the discrete integrator,
+    # whose numerical damping ~ omega h / 2 would hide the lightly damped spring modes).
+    check_robot = robot.converged_physics()
+    check_arm, check_nsub = arm, nsub
+    if check_robot is not robot:
+        check_arm = Arm(build_model(check_robot), check_robot)
+        check_nsub = int(round(config.control_period / check_robot.physics.timestep))
+    coupled = lqr.coupled_check(check_arm, K, check_nsub, config.control_period, states,
+                                ff.t[idx], locked=stuck)
     problems = coupled_problems(coupled) if cc.feedback else []
     if cc.stability_check != "ignore" and problems:
         msg = ("; ".join(problems) + " (see README 'Feedback gains'), or set "

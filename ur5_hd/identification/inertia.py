@@ -196,8 +196,16 @@ def _compute(config: ScenarioConfig, quiet: bool) -> dict[str, np.ndarray]:
         bar.update(e + 1)
     bar.done()
     arm.set_state(q0)
+    try:
+        M_fit = fit_mass_matrix(np.vstack(fit_t), np.vstack(fit_a))
+    except ConfigError:
+        # rotors that stay stuck on a large Coulomb friction through fit_duration leave the
+        # fit underdetermined; it is an error only where it is used (inertia_source)
+        if ident.inertia_source == "least_squares":
+            raise
+        M_fit = np.full((N_JOINTS, N_JOINTS), np.nan)
     return {"q0": q0, "slopes": slopes, "M_kk_protocol": np.array(est),
-            "M_fit": fit_mass_matrix(np.vstack(fit_t), np.vstack(fit_a)),
+            "M_fit": M_fit,
             "M_model": arm.link_mass_matrix(),
             "report_average": np.array(ident.report_average, dtype=float)}
 
@@ -218,6 +226,11 @@ def joint_inertias(config: ScenarioConfig, result: InertiaResult) -> np.ndarray:
     if source == "protocol_average":
         return result.protocol_average
     if source == "least_squares":
+        if not np.isfinite(result.M_fit).all():
+            raise ConfigError("identification.inertia_source", source,
+                              "protocol_average or model: the least-squares fit is "
+                              "underdetermined (rotors stuck through fit_duration: more or "
+                              "more different slope combinations, or a longer fit_duration)")
         return np.diag(result.M_fit).copy()
     return np.diag(result.M_model).copy()
 
