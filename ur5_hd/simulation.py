@@ -275,18 +275,22 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
     q_des = controller.ff.q_des
     mq, sq = arm.motor_qpos, arm.spring_qpos
     warn = [d.warning[w] for w in _BAD_WARNINGS]
-    z = np.empty(nq + m.nv)
     failure = None
     every = max(1, n // 200)
-    step = arm.step
+    # the per-period work is a few small array operations: written into preallocated rows
+    # (no temporaries), with the arm's buffers bound once -- at a 200 us physics step
+    # (simulation.accuracy: fast) Python is a third of the period's cost
+    qpos, qvel, ctrl = d.qpos, d.qvel, d.ctrl
+    Kz = np.empty(N_JOINTS)
+    mj_step, matmul, subtract = mujoco.mj_step, np.matmul, np.subtract
     t0 = time.perf_counter()
     with arm.stepping():
         for k in range(n):
-            z[:nq] = d.qpos
-            z[nq:] = d.qvel
-            u = offset[k] - Kc @ z
-            Z[k] = z
-            U[k] = u
+            z = Z[k]
+            z[:nq] = qpos
+            z[nq:] = qvel
+            u = U[k]
+            subtract(offset[k], matmul(Kc, z, out=Kz), out=u)
             if k % 10 == 0:
                 e = np.abs(z[mq] - z[sq] - q_des[k])
                 us = float(u.sum())
@@ -294,8 +298,8 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
                         or any(w.number for w in warn):
                     failure = _failure(k, controller.ff.t[k], e, u, warn, divergence_error)
                     break
-            d.ctrl[ctrl_slice] = u
-            step(nsub)
+            ctrl[ctrl_slice] = u
+            mj_step(m, d, nsub)             # arm.stepping() installed a callback spring
             if progress is not None and k % every == 0:
                 progress.update(k)
     wall = time.perf_counter() - t0
