@@ -140,6 +140,17 @@ physics:
   gravity: {value: [0.0, 0.0, -9.81], unit: m/s^2, source: "standard gravity, along -z0"}
   timestep: {value: 5.0e-5, unit: s}
   integrator: Euler
+  # simulation.accuracy: fast -- the cheapest step whose tracking converges (the wrist-3
+  # mode need not: the controller does not act on it), chosen by
+  # `scripts/timestep_study.py --accuracy` on the default scenario and the robustness
+  # extremes (README "Accuracy"): report scheme within 1 % of the 50 us run, inverse
+  # dynamics within 1 um; 250 us misses the 1 um (1.4 um), RK4 converges better but
+  # costs as much as Euler at 50 us, discrete's numerical damping moves the peak torques.
+  fast_timestep:
+    value: 2.0e-4
+    unit: s
+    source: "scripts/timestep_study.py --accuracy (README 'Accuracy')"
+  fast_integrator: Euler
   friction_solref_timeconst:
     value: 1.0e-4
     unit: s
