@@ -76,15 +76,17 @@ class ProcessPool:
 
     name = "process pool"
 
-    def __init__(self, workers: int | None = None, preload=("ur5_hd.sweep.run",
-                                                               "ur5_hd.simulation")):
+    def __init__(self, workers: int | None = None,
+                 preload=("ur5_hd.sweep.run", "ur5_hd.simulation", "control")):
         self.n = workers or usable_cores()
         if self.n < 1:
             raise ConfigError("--workers", workers, "an integer >= 1")
         for k, v in _SINGLE_THREAD.items():
             os.environ.setdefault(k, v)
         self.ctx = mp.get_context("forkserver")
-        self.ctx.set_forkserver_preload(list(preload))
+        import importlib.util
+
+        self.ctx.set_forkserver_preload([m for m in preload if importlib.util.find_spec(m)])
         self.queue: deque = deque()
         self.idle: list = []
         self.busy: dict = {}          # conn -> (process, key)

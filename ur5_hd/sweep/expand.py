@@ -134,11 +134,21 @@ def check_keys(spec: SweepSpec, scenario: str | Path | None = None) -> None:
                 raise ConfigError(f"sweep parameter {name}", k, "a --set key of the scenario "
                                   "(e.g. control.feedforward, robot.links.2.mass, "
                                   "robot.gears.HFUS-20.K1)")
-    load_scenario(scenario, list(spec.set))
-    randoms = {k for n, r in spec.random.items() for k in dict(spec.parameters())[n]}
-    seen = set()
+    randoms = {k for n, _ in spec.random.items() for k in dict(spec.parameters())[n]}
     for run in expand(spec, scenario):
-        items = tuple(i for i in run.overrides if i.split("=", 1)[0] not in randoms)
-        if items not in seen:
-            seen.add(items)
-            load_scenario(scenario, list(items))
+        if run.sample:          # each grid point once, with its first draw
+            continue
+        try:
+            load_scenario(scenario, list(run.overrides))
+        except ConfigError as exc:
+            if not _is_random_key(exc.key, randoms):
+                raise
+            # a drawn value outside the allowed range: that run's row says so (invalid)
+
+
+def _is_random_key(key: str, randoms: set[str]) -> bool:
+    """Whether the ConfigError ``key`` (e.g. ``robot.payload.mass.value``) is one that a
+    random parameter sets."""
+    k = key.replace("[", ".").replace("]", "")
+    k = ".".join(p for p in k.split(".") if p and p != "value")
+    return any(k == r or k.startswith(r + ".") for r in randoms)

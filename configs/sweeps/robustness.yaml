@@ -1,0 +1,35 @@
+# Robustness of both controller schemes to an arm that differs from the nominal one:
+# gear stiffness +-20 %, wave-generator Coulomb friction x0.5 ... x40 (the datasheet's
+# no-load starting torque is about 40 times the report's wave-generator Coulomb value) and
+# a payload of 0 ... 5 kg (the UR5's rating). Every run is the whole simulate pipeline on
+# its arm: the identification experiments, the report scheme's J_i and tau_g, the design and
+# its coupled check see the perturbed arm. Results: README "Sweeps".
+#   ur5-hd sweep configs/sweeps/robustness.yaml
+name: robustness
+scenario: ../default.yaml
+set:
+  # run every draw, also where the coupled check finds a pole |z| >= 1 (the table's
+  # pole_max_controlled column shows it; the gate would refuse the run)
+  - control.stability_check=warn
+  # the payload's centre of mass: 5 cm out along the flange axis (a compact tool)
+  - "robot.payload.com=[0, 0, 0.05]"
+grid:
+  control.feedforward: [report, inverse_dynamics]
+random:
+  stiffness:
+    keys: [robot.gears.HFUS-20.K1, robot.gears.HFUS-20.K2, robot.gears.HFUS-20.K3,
+           robot.gears.HFUS-14.K1, robot.gears.HFUS-14.K2, robot.gears.HFUS-14.K3]
+    distribution: uniform
+    low: 0.8
+    high: 1.2
+    scale: true
+  friction:
+    keys: [robot.friction.wg_coulomb_plus, robot.friction.wg_coulomb_minus]
+    distribution: loguniform
+    low: 0.5
+    high: 40.0
+    scale: true
+  robot.payload.mass: {distribution: uniform, low: 0.0, high: 5.0}
+samples: 24
+seed: 0
+accuracy: fast
