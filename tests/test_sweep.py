@@ -18,7 +18,7 @@ import pytest
 import yaml
 
 from ur5_hd.cli import main
-from ur5_hd.config import load_scenario
+from ur5_hd.config import CONFIG_DIR, load_scenario
 from ur5_hd.errors import ConfigError
 from ur5_hd.sweep import backends, execute, expand, spec, table
 
@@ -84,13 +84,22 @@ def test_cli_bad_spec_is_one_line_exit_2(tmp_path, capsys):
     assert "psychic" in capsys.readouterr().err
 
 
-def test_schema_is_a_json_schema_of_the_spec(capsys):
-    assert main(["sweep", "--schema"]) == 0
+def test_schema_describes_the_spec_and_checks_the_robustness_spec(capsys):
     import json
 
+    import jsonschema
+
+    assert main(["schema", "sweep"]) == 0
     s = json.loads(capsys.readouterr().out)
     assert set(s["properties"]) == set(spec.SweepSpec.model_fields)
-    assert "RandomParam" in s["$defs"]
+    v = jsonschema.Draft202012Validator(s)
+    good = yaml.safe_load((CONFIG_DIR / "sweeps" / "robustness.yaml").read_text())
+    v.validate(good)
+    spec.parse_spec(good)
+    for bad in ({**good, "colour": 1}, {**good, "samples": -1}):
+        assert not v.is_valid(bad)
+        with pytest.raises(ConfigError):
+            spec.parse_spec(bad)
 
 
 # ---- --set on list items (the keys a sweep varies) ----------------------------------------

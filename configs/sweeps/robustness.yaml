@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/sweep.schema.json
 # Robustness of both controller schemes to an arm that differs from the nominal one:
 # gear stiffness +-20 %, wave-generator Coulomb friction x0.5 ... x40 (the datasheet's
 # no-load starting torque is about 40 times the report's wave-generator Coulomb value) and

@@ -77,7 +77,7 @@ class ProcessPool:
     name = "process pool"
 
     def __init__(self, workers: int | None = None,
-                 preload=("ur5_hd.sweep.run", "ur5_hd.simulation", "control")):
+                 preload=("ur5_hd.sweep.run", "ur5_hd.pipeline", "control")):
         self.n = workers or usable_cores()
         if self.n < 1:
             raise ConfigError("--workers", workers, "an integer >= 1")

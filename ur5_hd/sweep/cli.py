@@ -12,7 +12,6 @@ finished so far; ``--resume`` computes the rest.
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
@@ -24,7 +23,8 @@ from ur5_hd.progress import say
 def add_parser(sub) -> None:
     p = sub.add_parser("sweep", help="many runs over a grid / random draws of config keys, "
                                      "on all cores or a Dask cluster, into one table")
-    p.add_argument("spec", type=Path, nargs="?", help="sweep spec YAML (see the README)")
+    p.add_argument("spec", type=Path, help="sweep spec YAML (see the README; its JSON "
+                                            "Schema: ur5-hd schema sweep)")
     p.add_argument("--out", type=Path, default=None,
                    help="output folder (default runs/sweep-<name>-<UTC time>)")
     p.add_argument("--workers", type=int, default=None,
@@ -38,8 +38,6 @@ def add_parser(sub) -> None:
                    help="continue the sweep in --out: compute only the missing rows")
     p.add_argument("--overwrite", action="store_true", help="replace the output folder")
     p.add_argument("--quiet", action="store_true", help="no progress output")
-    p.add_argument("--schema", action="store_true",
-                   help="print the JSON Schema of a sweep spec and exit")
     p.set_defaults(handler="ur5_hd.sweep.cli:cli_sweep")
 
 
@@ -65,11 +63,6 @@ def cli_sweep(args) -> int:
     from ur5_hd.io import timestamped
     from ur5_hd.sweep import backends, execute, expand, figures, spec, summary, table
 
-    if args.schema:
-        print(json.dumps(spec.json_schema(), indent=2))
-        return 0
-    if args.spec is None:
-        raise ConfigError("SPEC", None, "a sweep spec YAML file (ur5-hd sweep SPEC.yaml)")
     data = read_yaml(args.spec)
     sp = spec.parse_spec(data, str(args.spec))
     scenario = spec.scenario_path(sp, args.spec)

@@ -33,13 +33,14 @@ def task_run(index: int, overrides: tuple, scenario: str | None) -> dict:
 def task_prepare(overrides: tuple, scenario: str | None) -> bool:
     """Compute a group's IK and identification into the cache; False when that failed
     (its runs then report why)."""
-    from ur5_hd import simulation as S
     from ur5_hd.config import load_scenario
+    from ur5_hd.control.design import check_length
+    from ur5_hd.pipeline import inputs
 
     try:
         config = load_scenario(scenario, list(overrides)).config
-        S.check_length(config)
-        S._inputs(config, True, True)
+        check_length(config)
+        inputs(config, True, True)
         return True
     except Exception:  # noqa: BLE001 -- the runs report the failure themselves
         return False

@@ -126,11 +126,14 @@ def expand(spec: SweepSpec, scenario: str | Path | None = None) -> list[Run]:
 def check_keys(spec: SweepSpec, scenario: str | Path | None = None) -> None:
     """Before any computing: every parameter key is a ``--set`` key of the scenario and
     every grid point (random parameters at their base values) loads; ConfigError else."""
-    from ur5_hd.config import ScenarioConfig, _field_type, load_scenario
+    from ur5_hd.config import ScenarioConfig, apply_overrides, load_scenario, resolve_raw
+    from ur5_hd.config.overrides import type_path
+    from ur5_hd.config.quantities import field_type
 
+    raw = apply_overrides(resolve_raw(scenario)[0], list(spec.set))
     for name, keys in spec.parameters():
         for k in keys:
-            if _field_type(ScenarioConfig, k) is None:
+            if field_type(ScenarioConfig, type_path(raw, k.split("."))) is None:
                 raise ConfigError(f"sweep parameter {name}", k, "a --set key of the scenario "
                                   "(e.g. control.feedforward, robot.links.2.mass, "
                                   "robot.gears.HFUS-20.K1)")

@@ -97,18 +97,22 @@ def simulate_metrics(config, *, use_cache: bool = True):
     """The ``simulate --no-plots`` pipeline of ``config`` without a run folder:
     ``(metrics, design, loop)``; metrics as in metrics.json (tracking, limits, status)."""
     from ur5_hd import metrics as metrics_mod
-    from ur5_hd import simulation as S
+    from ur5_hd.control.design import check_length, design
     from ur5_hd.errors import SimulationError
+    from ur5_hd.pipeline import inputs
+    from ur5_hd.simulation import simulate
 
-    S.check_length(config)
-    traj, _, _, J, _, tau_g, _ = S._inputs(config, use_cache, True)
+    check_length(config)
+    inp = inputs(config, use_cache, True)
+    g = inp.gravity_used
     try:
-        des = S.design(config, traj, J, tau_g, use_cache=use_cache)
+        des = design(config, inp.trajectory, inp.J, g.tau_g, tau_g_rates=g.rates,
+                     use_cache=use_cache)
     except SimulationError as exc:                     # the stability gate
         raise DesignRefused(str(exc)) from None
-    results, loop = S.simulate(config, des, quiet=True)
+    results, loop = simulate(config, des, quiet=True)
     t_end = float(results["t"][-1]) if loop.n else 0.0
-    window, why = S.steady_state_window(config, t_end)
+    window, why = metrics_mod.steady_state_window(config, t_end)
     m = (metrics_mod.compute(results, config.robot,
                              None if why else (window["start"], window["end"]))
          if loop.n >= 2 else {})

@@ -28,7 +28,8 @@ each draw picks one, equally likely). A grid parameter is a list of values, or
 ``{keys: [...], values: [...], scale: true|false}``.
 
 Every error is a :class:`~ur5_hd.errors.ConfigError` naming the key, the value and what
-is allowed (one line ``error: ...`` in the CLI); :func:`json_schema` is the JSON Schema.
+is allowed (one line ``error: ...`` in the CLI); its JSON Schema is
+``configs/schema/sweep.schema.json`` (``ur5-hd schema sweep``).
 """
 
 from __future__ import annotations
@@ -211,8 +212,3 @@ def scenario_path(spec: SweepSpec, spec_path: str | Path | None) -> Path | None:
         return None
     p = Path(spec.scenario)
     return p if p.is_absolute() or spec_path is None else Path(spec_path).parent / p
-
-
-def json_schema() -> dict:
-    """The JSON Schema of a sweep spec."""
-    return SweepSpec.model_json_schema()
