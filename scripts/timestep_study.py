@@ -28,7 +28,7 @@ A candidate passes when, in every case, the report scheme's tracking metrics, pe
 flexspline torques, peak motor speed and largest closed-loop pole stay within 1 % of the
 converged run, and the inverse-dynamics scheme's position errors within 1 um (its
 orientation error within 1 urad, its joint RMS errors within 1 urad; torques, speed and
-pole within 1 %). The cheapest passing candidate (loop wall time of the report scheme) is
+pole within 1 %). The cheapest passing candidate (highest real-time factor of the report scheme) is
 the one to write into robot.physics.fast_timestep / fast_integrator; the real-time factors
 are medians of ``--repeats`` interleaved runs of the default report scheme, converged and
 candidate in the same process.
@@ -336,18 +336,22 @@ def accuracy_study(workers: int, repeats: int, dump: str | None = None,
     if not passing:
         print("no candidate passes")
         return
-    best = min(passing)[1]
-    print(f"cheapest passing: {best[0]} at {best[1] * 1e6:g} us")
-    # real-time factors of the report scheme, converged vs the chosen, interleaved
-    rtf = {"converged": [], "fast": []}
+    # cost: the loop's real-time factor of the report scheme on the default scenario, the
+    # passing candidates and the converged step interleaved, medians of `repeats` runs
+    rtf = {c: [] for c in [(None, None)] + [c for _, c in passing]}
     for _ in range(repeats):
-        rtf["converged"].append(run_row(_physics_items(None, None))["real_time_factor"])
-        rtf["fast"].append(run_row(_physics_items(*best))["real_time_factor"])
-    med = {k: float(np.median(v)) for k, v in rtf.items()}
-    print(f"real-time factor, report scheme, default scenario, median of {repeats} interleaved "
-          f"runs: converged {med['converged']:.2f} (runs {', '.join(f'{x:.1f}' for x in rtf['converged'])}), "
-          f"fast {med['fast']:.2f} (runs {', '.join(f'{x:.1f}' for x in rtf['fast'])}); "
-          f"ratio {med['fast'] / med['converged']:.2f}")
+        for c in rtf:
+            rtf[c].append(run_row(_physics_items(*c))["real_time_factor"])
+    med = {c: float(np.median(v)) for c, v in rtf.items()}
+    name = lambda c: "converged" if c[0] is None else f"{c[0]} {c[1] * 1e6:.0f} us"  # noqa: E731
+    print(f"real-time factor, report scheme, default scenario, medians of {repeats} "
+          "interleaved runs (load average "
+          f"{' '.join(f'{x:.2f}' for x in __import__('os').getloadavg())}):")
+    for c, v in rtf.items():
+        print(f"  {name(c):>16}: {med[c]:6.2f} (runs {', '.join(f'{x:.1f}' for x in v)}; "
+              f"x{med[c] / med[(None, None)]:.2f} of converged)")
+    best = max((c for _, c in passing), key=med.get)
+    print(f"cheapest passing: {name(best)}")
 
 
 def main() -> None:
