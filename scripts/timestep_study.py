@@ -282,14 +282,17 @@ def worst_deviation(row, ref, scheme) -> tuple[float, str]:
 
 
 def accuracy_study(workers: int, repeats: int, dump: str | None = None,
-                   rows: str | None = None) -> None:
+                   rows: str | None = None, only: list[str] | None = None,
+                   extra: list[str] | None = None) -> None:
     import json
     import multiprocessing as mp
 
     from ur5_hd.sweep.run import run_row
 
-    cases = accuracy_cases()
-    cands = [(None, None)] + list(FAST_CANDIDATES)
+    cases = {n: list(extra or []) + items for n, items in accuracy_cases().items()}
+    chosen = [c for c in FAST_CANDIDATES if not only or f"{c[0]}:{c[1] * 1e6:g}" in only
+              or f"{c[0]}:{round(c[1] * 1e6)}" in only]
+    cands = [(None, None)] + chosen
     tasks = [(c, items) for c in cands for items in cases.values()]
     if rows:                                   # the rows of an earlier --dump
         saved = {(tuple(x["candidate"]) if x["candidate"] else (None, None), x["case"]):
@@ -314,7 +317,7 @@ def accuracy_study(workers: int, repeats: int, dump: str | None = None,
     names = list(cases)
     print(f"{'candidate':>20} | " + " | ".join(f"{n:>16}" for n in names) + " | wall  | pass | ID angles")
     passing = []
-    for c in FAST_CANDIDATES:
+    for c in chosen:
         cells, ok = [], True
         for n in names:
             devs = [worst_deviation(res[c, n][i], res[(None, None), n][i], s)
@@ -342,7 +345,7 @@ def accuracy_study(workers: int, repeats: int, dump: str | None = None,
     rtf = {c: [] for c in [(None, None)] + [c for _, c in passing]}
     for _ in range(repeats):
         for c in rtf:
-            rtf[c].append(run_row(_physics_items(*c))["real_time_factor"])
+            rtf[c].append(run_row(_physics_items(*c) + list(extra or []))["real_time_factor"])
     med = {c: float(np.median(v)) for c, v in rtf.items()}
     name = lambda c: "converged" if c[0] is None else f"{c[0]} {c[1] * 1e6:.0f} us"  # noqa: E731
     print(f"real-time factor, report scheme, default scenario, medians of {repeats} "
@@ -366,9 +369,14 @@ def main() -> None:
     ap.add_argument("--dump", default=None, help="--accuracy: write every row to this JSON")
     ap.add_argument("--rows", default=None,
                     help="--accuracy: tabulate the rows of an earlier --dump (no recompute)")
+    ap.add_argument("--candidates", nargs="*", default=None, metavar="INTEGRATOR:US",
+                    help="--accuracy: only these candidates, e.g. Euler:200 RK4:333")
+    ap.add_argument("--set", dest="extra", action="append", default=[],
+                    help="--accuracy: a --set item for every run, e.g. robot.fidelity=full")
     args = ap.parse_args()
     if args.accuracy:
-        accuracy_study(args.workers, args.repeats, args.dump, args.rows)
+        accuracy_study(args.workers, args.repeats, args.dump, args.rows, args.candidates,
+                       args.extra)
         return
     robot = load_robot()
     integrators = ("Euler", "RK4") if args.quick else INTEGRATORS
