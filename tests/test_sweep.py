@@ -314,3 +314,36 @@ def test_unreachable_and_invalid_runs_are_rows(tmp_path):
             assert r["status"] == "complete", r["message"]
     assert "unreachable" in {r["status"] for r in rows}
     assert "\n" not in "".join(r["message"] for r in rows)
+
+
+def _cache_worker(folder: str, key: str, rounds: int) -> int:
+    """Compute-or-read one cache entry in ``folder`` ``rounds`` times; returns how many reads
+    gave the exact arrays (a torn or half-written file would not)."""
+    from ur5_hd.cache import cached
+
+    os.environ["UR5_HD_CACHE"] = folder        # the worker's own setting (a forked server)
+    want = np.arange(200_000, dtype=float) * 0.5
+    ok = 0
+    for i in range(rounds):
+        arrays, _ = cached("concurrency", f"{key}-{i % 3}", lambda: {"x": want.copy()})
+        ok += bool(np.array_equal(arrays["x"], want))
+    return ok
+
+
+def test_cache_is_safe_when_workers_compute_the_same_key_at_once(tmp_path):
+    """Two pool workers fill and read the same three entries at once: every read is the
+    whole result (entries are written to a temporary file and renamed into place)."""
+    pool = backends.ProcessPool(2)
+    try:
+        for w in range(4):
+            pool.submit(w, _cache_worker, str(tmp_path), "k", 30)
+        got = []
+        while pool.pending():
+            o = pool.next()
+            assert o.crash is None, o.crash
+            got.append(o.result)
+    finally:
+        pool.close()
+    assert got == [30] * 4
+    assert len(list(tmp_path.glob("concurrency-*.npz"))) == 3
+    assert not list(tmp_path.glob(".*.tmp"))                # no temporary file left behind
