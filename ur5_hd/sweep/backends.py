@@ -87,6 +87,9 @@ class ProcessPool:
         import importlib.util
 
         self.ctx.set_forkserver_preload([m for m in preload if importlib.util.find_spec(m)])
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()       # the server imports the pipeline now, once
         self.queue: deque = deque()
         self.idle: list = []
         self.busy: dict = {}          # conn -> (process, key)
@@ -160,6 +163,16 @@ class ProcessPool:
         self.idle, self.busy = [], {}
 
 
+def _preload() -> None:
+    """Import what every task needs (a Dask worker's first task would pay for it)."""
+    import importlib
+    import importlib.util
+
+    for m in ("ur5_hd.sweep.run", "ur5_hd.pipeline", "control"):
+        if importlib.util.find_spec(m):
+            importlib.import_module(m)
+
+
 class DaskBackend:
     """Tasks on Dask distributed; see the module docstring."""
 
@@ -178,6 +191,7 @@ class DaskBackend:
             self.cluster = LocalCluster(n_workers=local, threads_per_worker=1, processes=True,
                                         dashboard_address=None, env=dict(_SINGLE_THREAD))
             self.client = Client(self.cluster)
+            self.client.run(_preload)     # import the pipeline once per worker, now
             self.name = f"Dask LocalCluster ({local} workers)"
         else:
             try:
@@ -186,6 +200,10 @@ class DaskBackend:
                 raise ConfigError("--scheduler", scheduler, "the address of a running Dask "
                                   f"scheduler, e.g. tcp://host:8786 ({exc})") from None
             self.name = f"Dask scheduler {scheduler}"
+            try:
+                self.client.run(_preload)
+            except Exception:  # noqa: BLE001 -- workers without ur5_hd fail at their tasks
+                pass
         self.done = as_completed()
         self.keys: dict = {}
 

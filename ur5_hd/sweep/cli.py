@@ -81,6 +81,7 @@ def cli_sweep(args) -> int:
     try:
         n = execute.execute(runs, scenario, backend, tab, quiet=args.quiet)
     except KeyboardInterrupt:
+        tab.write()                         # every finished row, also the last second's
         backend.close()
         print(f"\ninterrupted: {len(tab.done)} of {len(runs)} rows in {out / table.PARQUET}; "
               f"`ur5-hd sweep {args.spec} --out {out} --resume` computes the rest",
@@ -89,8 +90,6 @@ def cli_sweep(args) -> int:
     backend.close()
     wall = time.perf_counter() - t0
     rows = tab.sorted_rows()
-    if not tab.rows:
-        tab.write()
     figs = figures.draw(out, rows, params, list(sp.grid), list(sp.random))
     summary.write(out, sp, rows, len(runs), backend.name, wall, figs)
     bad = sum(r["status"] != "complete" for r in rows)

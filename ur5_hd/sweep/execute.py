@@ -99,6 +99,7 @@ def execute(runs, scenario: str | Path | None, backend, table, *, quiet: bool = 
         table.add(row)
         n += 1
         bar.update(len(table.done))
+    table.write()
     if n:
         bar.done()
     return n

@@ -27,8 +27,10 @@ factor [1].
 
 from __future__ import annotations
 
+import functools
 import time
 import traceback
+from pathlib import Path
 
 import numpy as np
 
@@ -124,17 +126,34 @@ def simulate_metrics(config, *, use_cache: bool = True):
     return m, des, loop
 
 
+@functools.lru_cache(maxsize=8)
+def _resolved(scenario: str | None) -> tuple[dict, Path]:
+    from ur5_hd.config import resolve_raw
+
+    return resolve_raw(scenario)
+
+
+def load(overrides, scenario=None):
+    """:func:`ur5_hd.config.load_scenario` of the scenario file ``scenario`` (None: the
+    default) with ``overrides``; the scenario and robot files are parsed once per process
+    (a sweep's files do not change while it runs; parsing them was a fifth of a warm run's
+    overhead). ``load_scenario`` copies the mapping before applying the overrides."""
+    from ur5_hd.config import load_scenario
+
+    raw, where = _resolved(None if scenario is None else str(scenario))
+    return load_scenario(where, list(overrides), raw=raw)
+
+
 def run_row(overrides: list[str], scenario=None, *, use_cache: bool = True) -> dict:
     """One sweep run: the scenario file ``scenario`` (None: configs/default.yaml) with the
     ``--set`` items ``overrides``. Returns ``status``, ``message``, ``wall_s`` [s] and the
     :data:`METRICS` columns; never raises for a failing run (see the module docstring)."""
-    from ur5_hd.config import load_scenario
     from ur5_hd.errors import ConfigError, TrajectoryError, Ur5HdError
 
     t0 = time.perf_counter()
     row = {"status": "complete", "message": "", **empty_metrics()}
     try:
-        config = load_scenario(scenario, list(overrides)).config
+        config = load(overrides, scenario).config
         m, des, loop = simulate_metrics(config, use_cache=use_cache)
         row.update(headline(m, des.coupled, loop))
         row["status"] = m["status"]

@@ -4,9 +4,10 @@ One row per finished run, sorted by ``index``: the index, the grid point and sam
 swept parameter's value (column = parameter name; a ``scale: true`` parameter holds its
 factor), ``status``, ``message``, ``wall_s`` [s] and the metric columns of
 :data:`ur5_hd.sweep.run.METRICS`. Both files are rewritten through a temporary file and an
-atomic rename whenever rows have finished (:meth:`Table.add`), so an interrupted sweep
-leaves a valid table of the rows finished so far; ``--resume`` reads it back
-(:func:`read_rows`) and computes only the missing indices.
+atomic rename when rows have finished (:meth:`Table.add`, at most every
+:data:`WRITE_EVERY` seconds, and :meth:`Table.write` at the end and on Ctrl-C), so an
+interrupted sweep leaves a valid table of the rows finished so far; ``--resume`` reads it
+back (:func:`read_rows`) and computes only the missing indices.
 
 ``DIR/sweep.json`` records the expanded runs (index, values, ``--set`` items): a resumed
 sweep must expand to the same runs.
@@ -17,6 +18,7 @@ from __future__ import annotations
 import io
 import json
 import math
+import time
 from pathlib import Path
 
 from ur5_hd.errors import ConfigError
@@ -24,6 +26,9 @@ from ur5_hd.io import atomic_write_bytes, atomic_write_json
 from ur5_hd.sweep.run import METRICS
 
 PARQUET, CSV, RUNS = "results.parquet", "results.csv", "sweep.json"
+#: Shortest time between two rewrites of the table [s] (each is two fsync'ed files: with
+#: runs of a fraction of a second, rewriting per row would cost as much as the runs)
+WRITE_EVERY = 1.0
 FIXED = ("index", "grid_point", "sample")
 TAIL = ("status", "message", "wall_s")
 
@@ -59,16 +64,21 @@ class Table:
         self.folder = Path(folder)
         self.names = columns(param_names)
         self.rows = {int(r["index"]): r for r in (rows or [])}
+        self.unwritten = 0
+        self._last = -float("inf")
 
     @property
     def done(self) -> set[int]:
         return set(self.rows)
 
     def add(self, *rows: dict) -> None:
-        """Add finished rows and rewrite both files (sorted by index)."""
+        """Add finished rows; rewrite both files (sorted by index) unless they were written
+        less than :data:`WRITE_EVERY` ago (then :meth:`write` or a later add does)."""
         for r in rows:
             self.rows[int(r["index"])] = r
-        self.write()
+        self.unwritten += len(rows)
+        if time.monotonic() - self._last >= WRITE_EVERY:
+            self.write()
 
     def sorted_rows(self) -> list[dict]:
         return [self.rows[i] for i in sorted(self.rows)]
@@ -84,6 +94,8 @@ class Table:
         buf = io.BytesIO()
         pacsv.write_csv(table, buf)
         atomic_write_bytes(self.folder / CSV, buf.getvalue())
+        self.unwritten = 0
+        self._last = time.monotonic()
 
 
 def read_rows(folder: Path) -> list[dict]:
