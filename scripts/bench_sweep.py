@@ -11,7 +11,10 @@ has its own LQR design and coupled check) is timed
    timed separately and not counted);
 
 each ``--repeat`` times, interleaved, after one untimed pass that warms the cache (IK,
-identification, the LQR gains of every draw). It prints the medians and the ratios pool /
+identification, the LQR gains of every draw). Each repeat also measures what the machine
+gives two processes at that moment (:func:`capacity`: a fixed MuJoCo workload, two copies
+at once against one alone; 0.5 with two free cores): on a shared machine that is the best
+pool / serial ratio reachable in the same session. It prints the medians and the ratios pool /
 serial (target <= 0.6 with 2 workers) and Dask / pool (target within 15 %), and the per-run
 overhead outside the closed loop, ``wall_s - loop_wall_s`` of the serial rows (median;
 target < 0.5 s warm). The load average is printed: on a shared machine the figures are
@@ -37,6 +40,33 @@ SPEC = {"name": "bench",
         "random": {"control.lqr_r.0": {"distribution": "loguniform", "low": 0.5, "high": 2.0,
                                        "scale": True}},
         "samples": 8, "seed": 0}
+
+
+def _spin(seconds_of_work: int) -> float:
+    """A fixed CPU-bound workload (bare MuJoCo steps of the arm); its wall time [s]."""
+    import mujoco
+
+    from ur5_hd.arm import make_arm
+
+    arm = make_arm()
+    t0 = time.perf_counter()
+    mujoco.mj_step(arm.model, arm.data, 20000 * seconds_of_work)
+    return time.perf_counter() - t0
+
+
+def capacity(workers: int) -> float:
+    """What the machine gives ``workers`` processes right now: the wall time of ``workers``
+    copies of a fixed workload run at once over that of one copy alone, divided by
+    ``workers`` (0.5 for two free cores, 1.0 when they get one core between them): the
+    best ratio a pool of that size can reach in this session."""
+    import multiprocessing as mp
+
+    one = _spin(1)
+    with mp.get_context("forkserver").Pool(workers) as pool:
+        t0 = time.perf_counter()
+        pool.map(_spin, [1] * workers)
+        together = time.perf_counter() - t0
+    return together / one / workers
 
 
 def timed_backend(runs, make, folder: Path, params) -> tuple[float, list[dict]]:
@@ -67,7 +97,7 @@ def main() -> None:
         row = run_row(list(r.overrides))
         assert row["status"] == "complete", row["message"]
     print(f"warm-up pass {time.perf_counter() - t0:.1f} s")
-    serial, pool, dask, overhead, start = [], [], [], [], []
+    serial, pool, dask, overhead, start, cap = [], [], [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(args.repeat):
             t0 = time.perf_counter()
@@ -82,14 +112,18 @@ def main() -> None:
             start.append(time.perf_counter() - t0)
             w, _ = timed_backend(runs, lambda: b, Path(tmp) / f"d{k}", params)
             dask.append(w)
+            cap.append(capacity(args.workers))
             print(f"repeat {k + 1}: serial {serial[-1]:.1f} s, pool {pool[-1]:.1f} s, "
                   f"dask {dask[-1]:.1f} s (cluster start {start[-1]:.1f} s); load "
-                  f"{os.getloadavg()[0]:.2f}")
+                  f"{os.getloadavg()[0]:.2f}; machine capacity ratio {cap[-1]:.2f}")
     med = statistics.median
     print(f"median wall [s]: serial {med(serial):.2f}, pool ({args.workers} workers) "
           f"{med(pool):.2f}, Dask LocalCluster ({args.workers}) {med(dask):.2f}")
     print(f"ratio pool / serial: {med(pool) / med(serial):.3f} (per repeat "
           f"{', '.join(f'{p / s:.3f}' for p, s in zip(pool, serial))}; target <= 0.6)")
+    print(f"machine capacity ratio (fixed workload, {args.workers} copies at once / one alone "
+          f"/ {args.workers}; 0.5 = two free cores): median {med(cap):.3f} (per repeat "
+          f"{', '.join(f'{c:.3f}' for c in cap)})")
     print(f"ratio Dask / pool: {med(dask) / med(pool):.3f} (per repeat "
           f"{', '.join(f'{d / p:.3f}' for d, p in zip(dask, pool))}; target within 15 %)")
     print(f"per-run overhead outside the loop (warm, serial): median {med(overhead):.3f} s, "
