@@ -72,6 +72,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--video", action="store_true", help="also render DIR/video.mp4")
     p.set_defaults(handler="ur5_hd.commands.simulate:cli_simulate")
 
+    p = sub.add_parser("analyze", help="analyses: frequency responses of every joint")
+    p.add_argument("analysis", choices=["frequency"])
+    _scenario_args(p)
+    p.add_argument("--time", type=float, default=0.0,
+                   help="pose: the reference at this time [s] (default 0, the start)")
+    p.add_argument("--no-plots", action="store_true", help="skip the Bode figures")
+    p.set_defaults(handler="ur5_hd.commands.analyze:cli_analyze")
+
     from ur5_hd.sweep.cli import add_parser as add_sweep
 
     add_sweep(sub)

@@ -36,7 +36,7 @@ from ur5_hd.io import (atomic_savez, atomic_write_json, atomic_write_text, check
                        staged_output_dir, timestamped)
 from ur5_hd.outputs.text import format_design, format_metrics
 from ur5_hd.progress import say
-from ur5_hd.simulation import simulate
+from ur5_hd.simulation import loop_metrics, simulate
 
 
 class Inputs(NamedTuple):
@@ -117,7 +117,8 @@ def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False
                     "physics_steps_per_period": des.nsub,
                     "physics_timestep_s": config.robot.physics.timestep},
          "controller": design_summary(des, inp.J_identified),
-         "gravity": g.summary}
+         "gravity": g.summary,
+         **loop_metrics(config, loop)}
     m["warnings"] = (inp.notes + coupled_notes(des.coupled, config.control.feedback)
                      + ([why] if why else []) + m.get("warnings", []))
     partial = loop.failure is not None

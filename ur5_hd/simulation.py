@@ -23,7 +23,9 @@ from ur5_hd.config import N_JOINTS, ScenarioConfig
 from ur5_hd.control import feedforward as ffm
 from ur5_hd.control.controller import Controller
 from ur5_hd.control.design import Design
-from ur5_hd.model import build_model
+from ur5_hd.control.digital import (DigitalController, drive_model, limit_torques,
+                                    sensor_metrics, velocity_estimates)
+from ur5_hd.control.sensors import encoders, torque_limits
 from ur5_hd.progress import Progress
 
 #: MuJoCo warnings that mean the integration went wrong: the instability warnings, and a
@@ -40,6 +42,9 @@ class LoopResult(NamedTuple):
         n: Periods completed (== len(z)).
         wall: Wall time of the loop [s].
         failure: None, or (time [s], joint 1..6, reason) of a divergence.
+        saturated: (6,) periods each joint's command exceeded its torque limit (None: not
+            counted).
+        sensors: metrics.json ``sensors`` of a loop with encoders (None: exact states).
     """
 
     z: np.ndarray
@@ -47,6 +52,8 @@ class LoopResult(NamedTuple):
     n: int
     wall: float
     failure: tuple | None
+    saturated: np.ndarray | None = None
+    sensors: dict | None = None
 
 
 def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: float,
@@ -58,10 +65,13 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
     non-finite torque, MuJoCo warning, or joint error above ``divergence_error`` [rad]."""
     m, d = arm.model, arm.data
     nq = m.nq
-    n = len(controller.offset) if n is None else n
+    n = len(controller.ff.t) if n is None else n
     Z = np.empty((n, nq + m.nv))
     U = np.empty((n, N_JOINTS))
-    offset, Kc = controller.offset, controller.Kc
+    digital = getattr(controller, "digital", False)   # encoders + estimator + delay
+    if digital:
+        controller.reset()
+    offset, Kc = (None, None) if digital else (controller.offset, controller.Kc)
     act = arm.actuator
     ctrl_slice = (slice(int(act[0]), int(act[0]) + N_JOINTS)
                   if np.array_equal(act, np.arange(act[0], act[0] + N_JOINTS)) else act)
@@ -83,7 +93,10 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
             z[:nq] = qpos
             z[nq:] = qvel
             u = U[k]
-            subtract(offset[k], matmul(Kc, z, out=Kz), out=u)
+            if digital:                     # encoders, estimator, delay, torque limits
+                u[:] = controller.torque(k, z)
+            else:
+                subtract(offset[k], matmul(Kc, z, out=Kz), out=u)
             if k % 10 == 0:
                 e = np.abs(z[mq] - z[sq] - q_des[k])
                 us = float(u.sum())
@@ -97,7 +110,8 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
                 progress.update(k)
     wall = time.perf_counter() - t0
     done = n if failure is None else failure[3]
-    return LoopResult(Z[:done], U[:done], done, wall, failure and failure[:3])
+    sat = controller.saturated.copy() if digital else None
+    return LoopResult(Z[:done], U[:done], done, wall, failure and failure[:3], sat)
 
 
 def _failure(k, t, e, u, warn, limit):
@@ -164,9 +178,8 @@ def initial_state(arm: Arm, ff: ffm.Feedforward, how: str) -> None:
 
 def simulate(config: ScenarioConfig, des: Design, *, quiet: bool = True):
     """Run the closed loop of a design; returns ``(results, loop)``."""
-    robot = config.robot
-    arm = Arm(build_model(robot), robot, config.simulation.spring)
-    ctl = Controller(arm, des.K, des.feedforward, config.control.feedback)
+    robot, cc = config.robot, config.control
+    arm, ctl = loop_controller(config, des)
     initial_state(arm, des.feedforward, config.simulation.initial_state)
     bar = Progress("simulate", len(des.feedforward.t), quiet=quiet)
     loop = closed_loop(arm, ctl, des.nsub, config.simulation.divergence_error, bar)
@@ -174,4 +187,52 @@ def simulate(config: ScenarioConfig, des: Design, *, quiet: bool = True):
         bar.done()
     elif not quiet:
         sys.stderr.write("\n")
-    return results_from(arm, loop, des.feedforward, des.trajectory), loop
+    # ---- torque limits, sensors: applied torques, saturation, readings and estimates ----
+    tau_max = torque_limits(robot) if cc.torque_limits else None
+    if tau_max is not None and loop.saturated is None:     # MuJoCo clamped the commands
+        loop = loop._replace(saturated=(np.abs(loop.tau_w) > tau_max).sum(axis=0),
+                             tau_w=np.clip(loop.tau_w, -tau_max, tau_max))
+    results = results_from(arm, loop, des.feedforward, des.trajectory)
+    if getattr(ctl, "digital", False):
+        est = velocity_estimates(ctl, loop.n)
+        results.update(q_w_meas=ctl.readings[:loop.n, :6].copy(),
+                       q_meas=ctl.readings[:loop.n, 6:].copy(),
+                       dq_w_est=est[:, :, 1].copy(), dq_est=est[:, :, 3].copy())
+        loop = loop._replace(sensors=sensor_metrics(ctl, results, des.estimators,
+                                                    config.control_period))
+    return results, loop
+
+
+def loop_controller(config: ScenarioConfig, des: Design):
+    """The arm (with the current-loop lag and torque limits of ``control``) and the
+    controller of a design: the precomputed state feedback for exact states without delay
+    (the report), else the :class:`~ur5_hd.control.digital.DigitalController`."""
+    robot, cc = config.robot, config.control
+    arm = Arm(drive_model(robot, cc.current_loop_bandwidth), robot, config.simulation.spring)
+    tau_max = torque_limits(robot) if cc.torque_limits else None
+    limit_torques(arm, tau_max)
+    if des.estimators is None and des.delay == 0:
+        return arm, Controller(arm, des.K, des.feedforward, cc.feedback)
+    ctl = DigitalController(arm, des.K, des.feedforward, des.estimators,
+                            encoders(cc.sensors), des.delay, tau_max, cc.feedback)
+    return arm, ctl
+
+
+def loop_metrics(config: ScenarioConfig, loop: LoopResult) -> dict:
+    """metrics.json entries of the loop as it runs on the arm: the sensors in use and their
+    errors, the delay, the current loop, and per joint the time the motor torque was at its
+    limit (robot.limits.torque / N)."""
+    cc = config.control
+    out = {"sensors_preset": cc.sensors.preset or "mapping",
+           "velocity_estimator": cc.sensors.estimator,
+           "delay_samples": cc.delay_samples,
+           "current_loop_bandwidth_Hz": cc.current_loop_bandwidth}
+    if cc.torque_limits:
+        sat = np.zeros(N_JOINTS) if loop.saturated is None else np.asarray(loop.saturated)
+        out["torque_saturation"] = {
+            "limit_motor_Nm": torque_limits(config.robot).tolist(),
+            "time_s": (sat * config.control_period).tolist(),
+            "fraction_of_run": (sat / max(loop.n, 1)).tolist()}
+    if loop.sensors:
+        out["sensors"] = loop.sensors
+    return out

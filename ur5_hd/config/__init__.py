@@ -27,17 +27,18 @@ from ur5_hd.config.robot import (CONFIG_DIR, DEFAULT_ROBOT, N_JOINTS, Box, DHTab
                                  load_robot)
 from ur5_hd.config.scenario import (DEFAULT_SCENARIO, ControlConfig, IdentificationConfig,
                                     IKConfig, OutputConfig, Scenario, ScenarioConfig,
-                                    SimulationConfig, TrajectoryConfig, is_scenario,
-                                    load_scenario, required_sections, resolve_raw,
-                                    scenario_robot_file)
+                                    SensorsConfig, SimulationConfig, TrajectoryConfig,
+                                    is_scenario, load_scenario, required_sections, resolve_raw,
+                                    scenario_robot_file, sensor_preset)
 
 
 __all__ = [
     "CONFIG_DIR", "DEFAULT_ROBOT", "DEFAULT_SCENARIO", "FROM_YAML", "N_JOINTS", "Box",
     "ControlConfig", "DHTable", "Friction", "GearSize", "IKConfig", "IdentificationConfig",
-    "Integrator", "JointLimits", "Link", "Mat3", "OutputConfig", "Payload", "Physics", "RobotConfig",
-    "Scenario", "ScenarioConfig", "SimulationConfig", "TrajectoryConfig", "Unit", "Vec3",
+    "Integrator", "JointLimits", "Link", "Mat3", "OutputConfig", "Payload", "Physics",
+    "RobotConfig", "Scenario", "ScenarioConfig", "SensorsConfig", "SimulationConfig",
+    "TrajectoryConfig", "Unit", "Vec3",
     "Vec4", "Vec6", "apply_overrides", "digest", "error_source",
     "is_scenario", "load_robot", "load_scenario", "read_yaml", "required_sections",
-    "resolve_raw", "scenario_robot_file", "section", "to_mapping", "validate",
+    "resolve_raw", "scenario_robot_file", "section", "sensor_preset", "to_mapping", "validate",
 ]

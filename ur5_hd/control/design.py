@@ -18,8 +18,10 @@ import numpy as np
 
 from ur5_hd.arm import Arm
 from ur5_hd.config import ScenarioConfig
+from ur5_hd.control import estimator as est_mod
 from ur5_hd.control import feedforward as ffm
 from ur5_hd.control import lqr
+from ur5_hd.control.digital import drive_model
 from ur5_hd.control.linear_model import joint_models
 from ur5_hd.errors import ConfigError, SimulationError
 from ur5_hd.identification.rig import steps_per_period  # one definition for rig and loop
@@ -40,6 +42,9 @@ class Design(NamedTuple):
         coupled: :class:`~ur5_hd.control.lqr.CoupledCheck` of the full plant.
         nsub: Physics steps per control period.
         inertia, gravity: The identification results (for the run folder).
+        estimators: Per-joint :class:`~ur5_hd.control.estimator.JointEstimator` (None:
+            exact states, ``control.sensors`` estimator ``exact``).
+        delay: ``control.delay_samples`` [periods].
     """
 
     trajectory: object
@@ -51,10 +56,14 @@ class Design(NamedTuple):
     nsub: int
     inertia: object
     gravity: object
+    # ---- sensors, estimator, delay (control.sensors / delay_samples) ----
+    estimators: tuple | None = None
+    delay: int = 0
 
     @property
     def K(self) -> np.ndarray:
-        """(6, 4) gains for u_fb = -K (x - x_des)."""
+        """(6, 4 + delay) gains for u_fb = -K (x - x_des) (the last ``delay`` entries on the
+        stored torques)."""
         return lqr.gain_matrix(self.gains)
 
 
@@ -151,20 +160,23 @@ def check_length(config: ScenarioConfig) -> None:
 
 
 def design_gains(config: ScenarioConfig, J, *, use_cache: bool = True) -> tuple:
-    """Per-joint dlqr designs for inertias ``J`` (6,) [kg m^2]; the gains are cached by the
-    model matrices, weights and period (python-control is only imported on a miss)."""
+    """Per-joint dlqr designs for inertias ``J`` (6,) [kg m^2] (delay-augmented with
+    ``control.delay_samples``); the gains are cached by the model matrices, weights, delay
+    and period (python-control is only imported on a miss)."""
     from ur5_hd.cache import cached
     from ur5_hd.config import digest
     from ur5_hd.harmonic_drive import drives
 
     cc = config.control
     models = joint_models(drives(config.robot), J)
+    delay = [] if not cc.delay_samples else [np.array([cc.delay_samples], float)]
     key = digest(np.array([m.A for m in models]), np.array([m.B for m in models]),
                  np.array(cc.lqr_q), np.array(cc.lqr_r), np.array(cc.link_feedback, float),
-                 np.array([config.control_period]))
+                 np.array([config.control_period]), *delay)
 
     def compute():
-        g = lqr.design(models, cc.lqr_q, cc.lqr_r, config.control_period, cc.link_feedback)
+        g = lqr.design(models, cc.lqr_q, cc.lqr_r, config.control_period, cc.link_feedback,
+                       cc.delay_samples)
         return {"K": lqr.gain_matrix(g)}
 
     arrays, _ = cached("lqr", key, compute, enabled=use_cache)
@@ -221,7 +233,7 @@ def design(config: ScenarioConfig, trajectory, J, tau_g, *, tau_g_rates=None, in
     feedforward, per-joint dlqr, coupled-plant check."""
     robot, cc = config.robot, config.control
     nsub = steps_per_period(config)
-    arm = Arm(build_model(robot), robot)
+    arm = Arm(drive_model(robot, cc.current_loop_bandwidth), robot)
     rigid = build_model(robot, flexible=False) if cc.feedforward == "inverse_dynamics" else None
     ff = ffm.compute(trajectory, arm.drives, mode=cc.feedforward, torsion=cc.torsion_mode,
                      J=J, tau_g=tau_g, tau_g_rates=tau_g_rates, rigid_model=rigid,
@@ -229,6 +241,13 @@ def design(config: ScenarioConfig, trajectory, J, tau_g, *, tau_g_rates=None, in
                      smoothing_speed=cc.friction_smoothing_speed, hold=cc.hold)
     gains = design_gains(config, J, use_cache=use_cache)
     K = lqr.gain_matrix(gains) * (1.0 if cc.feedback else 0.0)
+    # ---- sensors / estimator / delay: the coupled check closes the loop with the whole law
+    ests = sensor_estimators(config, J)
+    if ests is not None or cc.delay_samples:
+        laws = [est_mod.joint_law(K[i], None if ests is None else ests[i], cc.delay_samples)
+                for i in range(len(K))]
+        K = est_mod.arm_law(laws, lqr.measurement_matrix(arm))
+    # ---- end ----
     n = len(trajectory.t)
     idx = np.unique(np.linspace(0, n - 1, cc.check_points).round().astype(int))
     states = [(ff.q_des[k], ff.s_des[k], ff.dq_des[k], ff.dq_w_des[k], ff.u_ff[k]) for k in idx]
@@ -253,7 +272,19 @@ def design(config: ScenarioConfig, trajectory, J, tau_g, *, tau_g_rates=None, in
             raise SimulationError(msg)
         say("warning: " + msg)
     return Design(trajectory, np.asarray(J, float), np.asarray(tau_g, float), ff, gains,
-                  coupled, nsub, inertia, gravity)
+                  coupled, nsub, inertia, gravity, ests, cc.delay_samples)
+
+
+def sensor_estimators(config: ScenarioConfig, J) -> tuple | None:
+    """The joints' Kalman filters for ``control.sensors`` (None with ``estimator: exact``),
+    designed on section 5's model with the controller's inertias ``J`` (6,) [kg m^2]."""
+    from ur5_hd.harmonic_drive import drives
+
+    cc = config.control
+    if cc.sensors.estimator == "exact":
+        return None
+    models = joint_models(drives(config.robot), J)
+    return est_mod.design(models, cc.sensors, config.control_period, cc.link_feedback)
 
 
 def design_summary(des: Design, J_identified=None) -> dict:
@@ -272,6 +303,13 @@ def design_summary(des: Design, J_identified=None) -> dict:
             "poles_z": [[float(p.real), float(p.imag)] for p in g.poles],
             "pole_magnitude": np.abs(g.poles).tolist(),
             "damping": g.damping.tolist(), "frequency_Hz": g.frequency.tolist()})
+    if des.delay:
+        out["delay_samples"] = des.delay
+    if des.estimators is not None:
+        out["estimator"] = [{"joint": i + 1, "rigid": e.rigid, "M": e.M.tolist(),
+                             "poles_z_magnitude": np.abs(e.poles).tolist(),
+                             "predicted_speed_error_rms_rad_s": e.velocity_std.tolist()}
+                            for i, e in enumerate(des.estimators)]
     c = des.coupled
     out["coupled_check"] = {
         "largest_pole_magnitude": c.largest,
