@@ -22,7 +22,8 @@ from ur5_hd.config.overrides import apply_overrides, error_source
 from ur5_hd.config.quantities import (FROM_YAML, Mat3, Unit, Vec3, Vec4, Vec6, digest,
                                       read_yaml, section, to_mapping, validate)
 from ur5_hd.config.robot import (CONFIG_DIR, DEFAULT_ROBOT, N_JOINTS, Box, DHTable, Friction,
-                                 GearSize, Integrator, JointLimits, Link, Physics, RobotConfig,
+                                 GearSize, Integrator, JointLimits, Link, Payload, Physics,
+                                 RobotConfig,
                                  load_robot)
 from ur5_hd.config.scenario import (DEFAULT_SCENARIO, ControlConfig, IdentificationConfig,
                                     IKConfig, OutputConfig, Scenario, ScenarioConfig,
@@ -34,8 +35,9 @@ from ur5_hd.config.scenario import (DEFAULT_SCENARIO, ControlConfig, Identificat
 __all__ = [
     "CONFIG_DIR", "DEFAULT_ROBOT", "DEFAULT_SCENARIO", "FROM_YAML", "N_JOINTS", "Box",
     "ControlConfig", "DHTable", "Friction", "GearSize", "IKConfig", "IdentificationConfig",
-    "Integrator", "JointLimits", "Link", "Mat3", "OutputConfig", "Physics", "RobotConfig",
-    "Scenario", "ScenarioConfig", "SensorsConfig", "SimulationConfig", "TrajectoryConfig", "Unit", "Vec3",
+    "Integrator", "JointLimits", "Link", "Mat3", "OutputConfig", "Payload", "Physics",
+    "RobotConfig", "Scenario", "ScenarioConfig", "SensorsConfig", "SimulationConfig",
+    "TrajectoryConfig", "Unit", "Vec3",
     "Vec4", "Vec6", "apply_overrides", "digest", "error_source",
     "is_scenario", "load_robot", "load_scenario", "read_yaml", "required_sections",
     "resolve_raw", "scenario_robot_file", "section", "sensor_preset", "to_mapping", "validate",

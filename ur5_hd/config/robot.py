@@ -7,6 +7,7 @@ property).
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -63,6 +64,23 @@ class Link:
     def __post_init__(self):
         v.positive("mass.value", self.mass)
         v.inertia_matrix("inertia.value", self.inertia)
+
+
+@section
+class Payload:
+    """A rigid payload (tool and load) fixed to link 6, in the flange frame (= DH frame 6):
+    mass [kg], centre of mass [m] and inertia about the centre of mass [kg m^2] (zero unless
+    given: a point mass). The UR5 is rated for 5 kg (shared/reference/ur5_cb3.md)."""
+
+    mass: Annotated[float, Unit("kg")]
+    com: Annotated[Vec3, Unit("m")] = (0.0, 0.0, 0.0)
+    inertia: Annotated[Mat3, Unit("kg m^2")] = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
+                                                (0.0, 0.0, 0.0))
+    source: str = ""
+
+    def __post_init__(self):
+        v.positive("mass.value", self.mass, strict=False)
+        v.inertia_matrix("inertia.value", self.inertia, definite=False)
 
 
 @section
@@ -154,7 +172,10 @@ Integrator = Literal["Euler", "implicitfast", "implicit", "RK4", "discrete"]
 
 @section
 class Physics:
-    """Simulation physics. The timestep was chosen by scripts/timestep_study.py."""
+    """Simulation physics. ``timestep`` [s] / ``integrator`` converge the stiffest mode
+    (``simulation.accuracy: converged``); ``fast_timestep`` [s] / ``fast_integrator`` are the
+    cheapest setting whose tracking converges (``accuracy: fast``; null: the converged one).
+    Both were chosen by scripts/timestep_study.py."""
 
     gravity: Annotated[Vec3, Unit("m/s^2")]
     timestep: Annotated[float, Unit("s")]
@@ -164,10 +185,25 @@ class Physics:
     rotor_placeholder_mass: Annotated[float, Unit("kg")]
     #: MuJoCo noslip iterations: remove the soft frictionloss constraint's creep at standstill
     noslip_iterations: int = 1
+    fast_timestep: Annotated[float, Unit("s")] | None = None
+    fast_integrator: Integrator | None = None
     source: str = ""
+
+    @property
+    def converged(self) -> tuple[float, str]:
+        """The converged (timestep [s], integrator), also of a physics made fast by
+        :meth:`RobotConfig.at_accuracy`."""
+        return getattr(self, "_converged", (self.timestep, self.integrator))
 
     def __post_init__(self):
         v.positive("timestep.value", self.timestep)
+        if self.fast_timestep is not None:
+            v.positive("fast_timestep.value", self.fast_timestep)
+            if self.fast_timestep > 0.01:
+                raise ConfigError("fast_timestep.value", self.fast_timestep, "a step <= 0.01 s")
+        if (self.fast_timestep is None) != (self.fast_integrator is None):
+            raise ConfigError("fast_timestep" if self.fast_timestep is None else "fast_integrator",
+                              None, "a value (fast_timestep and fast_integrator go together)")
         if not 0 <= self.noslip_iterations <= 100:
             raise ConfigError("noslip_iterations", self.noslip_iterations,
                               "an integer 0..100 (0: the frictionloss constraint creeps)")
@@ -196,6 +232,7 @@ class RobotConfig:
     limits: JointLimits
     physics: Physics
     home_deg: Annotated[Vec6, Unit("deg")]
+    payload: Payload | None = None
     name: str = "ur5_hd"
     source: str = ""
 
@@ -213,6 +250,33 @@ class RobotConfig:
     def home(self) -> np.ndarray:
         """Home configuration [rad]."""
         return np.deg2rad(self.home_deg)
+
+    def at_accuracy(self, accuracy: str) -> "RobotConfig":
+        """This robot with the physics step of ``simulation.accuracy`` = ``accuracy``:
+        ``converged`` keeps ``physics.timestep``/``integrator``, ``fast`` takes
+        ``physics.fast_timestep``/``fast_integrator`` (when null: the converged ones)."""
+        ph = self.physics
+        if accuracy == "converged" or ph.fast_timestep is None:
+            return self
+        if accuracy != "fast":
+            raise ConfigError("simulation.accuracy", accuracy, "'converged' or 'fast'")
+        if (ph.fast_timestep, ph.fast_integrator) == (ph.timestep, ph.integrator):
+            return self
+        fast = dataclasses.replace(ph, timestep=ph.fast_timestep, integrator=ph.fast_integrator)
+        # remembered outside the fields (not in YAML, digests or comparisons): the coupled
+        # check linearises the converged step (:meth:`converged_physics`)
+        object.__setattr__(fast, "_converged", ph.converged)
+        return dataclasses.replace(self, physics=fast)
+
+    def converged_physics(self) -> "RobotConfig":
+        """This robot with its converged physics step (itself unless made fast by
+        :meth:`at_accuracy`): what the coupled stability check linearises."""
+        ph = self.physics
+        dt, integ = ph.converged
+        if (dt, integ) == (ph.timestep, ph.integrator):
+            return self
+        return dataclasses.replace(self, physics=dataclasses.replace(ph, timestep=dt,
+                                                                     integrator=integ))
 
     def gear(self, joint: int) -> GearSize:
         """Gear data of joint ``joint`` (0-based)."""
