@@ -272,12 +272,11 @@ def test_replace_puts_the_old_folder_back_when_the_second_rename_fails(tmp_path,
     assert [p for p in _siblings(out) if p.endswith(".old")] == []
 
 
-@pytest.mark.parametrize("laps, count", [(2.0, 20), (19.0, 20), (3.0, 8), (30.0, 16), (0.25, 6)])
+@pytest.mark.parametrize("laps, count", [(2.0, 20), (19.0, 20), (3.0, 8), (30.0, 16)])
 def test_held_poses_cover_the_lap_evenly_in_phase(laps, count):
     """The gravity fit is over the path phase, so the held poses must cover the lap however
     many laps the run has: the largest cyclic phase gap between held poses is one lap over
-    the pose count, up to one sample's phase step (a reference shorter than a lap: the
-    covered phase over the gaps)."""
+    the pose count, up to one sample's phase step."""
     from ur5_hd import trajectory as tr
     from ur5_hd.identification.gravity import measured_indices
 
@@ -285,12 +284,6 @@ def test_held_poses_cover_the_lap_evenly_in_phase(laps, count):
     phi = tr.phase(cfg, tr.sample_times(cfg)).phi
     idx = measured_indices(phi, count)
     assert len(idx) == count
-    rel = np.abs(phi[idx] - phi[0])
-    step = cfg.angular_velocity * cfg.sample_period
-    covered = min(2 * np.pi, abs(phi[-1] - phi[0]))
-    if covered < 2 * np.pi:
-        gaps = np.diff(rel)
-        assert gaps.max() <= covered / (count - 1) + step
-    else:
-        gaps = np.diff(np.append(np.sort(rel % (2 * np.pi)), 2 * np.pi + np.sort(rel % (2 * np.pi))[0]))
-        assert gaps.max() <= 2 * np.pi / count + step
+    wrapped = np.sort(np.abs(phi[idx] - phi[0]) % (2 * np.pi))
+    gaps = np.diff(np.append(wrapped, wrapped[0] + 2 * np.pi))
+    assert gaps.max() <= 2 * np.pi / count + cfg.angular_velocity * cfg.sample_period

@@ -456,13 +456,14 @@ def to_mapping(obj) -> Any:
                 continue
             val = to_mapping(getattr(obj, f.name))
             unit = unit_of(hints[f.name])
-            if unit is None and val is not None:  # an optional quantity that is set
+            if unit is not None:                  # a quantity (its value may be null)
+                val = {"value": val, "unit": unit.symbol}
+            elif val is not None:                 # an optional quantity that is set
                 tp = hints[f.name]
                 if typing.get_origin(tp) in (Union, types.UnionType):
                     units = [unit_of(a) for a in typing.get_args(tp) if unit_of(a)]
-                    unit = units[0] if units else None
-            if unit is not None and val is not None:
-                val = {"value": val, "unit": unit.symbol}
+                    if units:
+                        val = {"value": val, "unit": units[0].symbol}
             out[f.name] = val
         return out
     if isinstance(obj, tuple):

@@ -15,7 +15,7 @@ Model: ``tau_hold_model`` for every sample of the reference joint trajectory, by
 inverse dynamics at zero velocity and acceleration (:func:`hold_torque_model`).
 
 Experiment: for ``hold_samples`` samples of the reference evenly spaced in the path phase
-over one lap, the flexible arm (gravity on) is put
+over one lap (evenly in time for a reference shorter than a lap), the flexible arm (gravity on) is put
 at ``q_ref`` with the torsions of an initial guess of the hold torques (``hold_start``: the
 model's, or zero -- unloaded springs, the arm released) and held by the rig's
 drive controller with an integral term on the link-angle error
@@ -141,17 +141,18 @@ def hold_pose(arm: Arm, config: ScenarioConfig, q_ref: np.ndarray, tau_guess: np
 
 
 def measured_indices(phi: np.ndarray, count: int) -> np.ndarray:
-    """Indices of ``count`` samples of the reference evenly spaced in the path phase ``phi``
-    [rad] over one lap (or over the phase the reference covers, if less): the controller's
-    gravity is a fit over the phase, so the poses must cover the lap however many laps the
-    run has (samples evenly spaced in time can leave half the ellipse unmeasured)."""
+    """Indices of ``count`` samples of the reference: evenly spaced in the path phase ``phi``
+    [rad] over the first lap when the reference covers one (the controller's gravity is a
+    fit over the phase, so the poses must cover the lap however many laps the run has;
+    samples evenly spaced in time can leave half the ellipse unmeasured), else evenly
+    spaced in time (first and last sample included)."""
     phi = np.asarray(phi, dtype=float)
+    n = len(phi)
     rel = np.abs(phi - phi[0])                    # non-decreasing along the reference
-    span = min(2 * np.pi, float(rel[-1]))
-    last = span if span < 2 * np.pi else span * (1 - 1 / max(count, 1))
-    targets = np.linspace(0.0, last, min(count, len(phi)))
-    idx = np.searchsorted(rel, targets, side="left").clip(0, len(phi) - 1)
-    return np.unique(idx)
+    if rel[-1] < 2 * np.pi:
+        return np.unique(np.linspace(0, n - 1, min(count, n)).round().astype(int))
+    targets = 2 * np.pi * np.arange(count) / count
+    return np.unique(np.searchsorted(rel, targets, side="left").clip(0, n - 1))
 
 
 def cache_key(config: ScenarioConfig, trajectory) -> str:
