@@ -217,6 +217,17 @@ physics:
   gravity: {value: [0.0, 0.0, -9.81], unit: m/s^2, source: "standard gravity, along -z0"}
   timestep: {value: 5.0e-5, unit: s}
   integrator: Euler
+  # simulation.accuracy: fast -- the cheapest step whose tracking converges (the wrist-3
+  # mode need not: the controller does not act on it), chosen by
+  # `scripts/timestep_study.py --accuracy` on the default scenario and the robustness
+  # extremes (README "Accuracy"): report scheme within 1 % of the 50 us run, inverse
+  # dynamics within 1 um; 250 us misses the 1 um (1.4 um), RK4 converges better but
+  # costs as much as Euler at 50 us, discrete's numerical damping moves the peak torques.
+  fast_timestep:
+    value: 2.0e-4
+    unit: s
+    source: "scripts/timestep_study.py --accuracy (README 'Accuracy')"
+  fast_integrator: Euler
   friction_solref_timeconst:
     value: 1.0e-4
     unit: s
@@ -249,6 +260,11 @@ physics:
 # its own: auto (follows fidelity), true or false.
 fidelity: full
 hd_effects: {damping: auto, hysteresis: auto, transmission_error: auto}
+# A payload (tool and load) on link 6, in the flange frame (DH frame 6): none by default.
+# Written {mass, com, inertia} as quantities (com and inertia default to zero: a point mass
+# at the flange), e.g. --set robot.payload.mass=3 --set "robot.payload.com=[0, 0, 0.05]".
+# The UR5 is rated for 5 kg (shared/reference/ur5_cb3.md).
+payload: null
 
 # Named keyframe 'home' of the model, and the IK's initial guess.
 home_deg: {value: [0.0, -90.0, 90.0, -90.0, -90.0, 0.0], unit: deg, source: UR5 "home" pose}

@@ -16,7 +16,8 @@ from ur5_hd.config import CONFIG_DIR, DEFAULT_ROBOT, DEFAULT_SCENARIO, load_robo
 from ur5_hd.config.schema import KINDS, json_schema, schema_path, schema_text
 from ur5_hd.errors import ConfigError
 
-FILES = {"robot": DEFAULT_ROBOT, "scenario": DEFAULT_SCENARIO}
+FILES = {"robot": DEFAULT_ROBOT, "scenario": DEFAULT_SCENARIO,
+         "sweep": CONFIG_DIR / "sweeps" / "robustness.yaml"}
 
 
 def _validator(kind: str) -> jsonschema.Draft202012Validator:
@@ -36,8 +37,9 @@ def test_committed_schema_is_up_to_date(kind):
 @pytest.mark.parametrize("kind", sorted(KINDS))
 def test_each_yaml_file_names_its_schema_on_its_first_line(kind):
     first = FILES[kind].read_text().splitlines()[0]
-    assert first == f"# yaml-language-server: $schema=schema/{kind}.schema.json"
-    assert (FILES[kind].parent / "schema" / f"{kind}.schema.json").is_file()
+    up = "../" * len(FILES[kind].parent.relative_to(CONFIG_DIR).parts)
+    assert first == f"# yaml-language-server: $schema={up}schema/{kind}.schema.json"
+    assert (FILES[kind].parent / up / "schema" / f"{kind}.schema.json").is_file()
 
 
 def test_the_shipped_files_pass_their_schema_with_the_robot_by_path_or_inline():

@@ -49,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("schema", help="JSON Schema of a config file, for editors "
                                       "(configs/schema/*.schema.json)")
-    p.add_argument("kind", choices=["robot", "scenario"])
+    p.add_argument("kind", choices=["robot", "scenario", "sweep"])
     p.add_argument("--out", type=Path, default=None, help="JSON file (default: standard output)")
     p.set_defaults(handler="ur5_hd.config.schema:cli_schema")
 
@@ -80,6 +80,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="pose: the reference at this time [s] (default 0, the start)")
     p.add_argument("--no-plots", action="store_true", help="skip the Bode figures")
     p.set_defaults(handler="ur5_hd.commands.analyze:cli_analyze")
+
+    from ur5_hd.sweep.cli import add_parser as add_sweep
+
+    add_sweep(sub)
 
     p = sub.add_parser("plot", help="figures of a run into RUN/figures/")
     p.add_argument("--run", type=Path, required=True, help="a run folder written by simulate")

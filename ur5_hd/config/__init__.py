@@ -23,7 +23,7 @@ from ur5_hd.config.quantities import (FROM_YAML, Mat3, Unit, Vec3, Vec4, Vec6, d
                                       read_yaml, section, to_mapping, validate)
 from ur5_hd.config.robot import (CONFIG_DIR, DEFAULT_ROBOT, N_JOINTS, ActiveEffects, Box,
                                  DHTable, Friction, GearSize, HDEffects, Integrator, JointLimits,
-                                 Link, Physics, RobotConfig, load_robot)
+                                 Link, Payload, Physics, RobotConfig, load_robot)
 from ur5_hd.config.scenario import (DEFAULT_SCENARIO, ControlConfig, IdentificationConfig,
                                     IKConfig, OutputConfig, Scenario, ScenarioConfig,
                                     SensorsConfig, SimulationConfig, TrajectoryConfig,
@@ -35,8 +35,9 @@ __all__ = [
     "CONFIG_DIR", "DEFAULT_ROBOT", "DEFAULT_SCENARIO", "FROM_YAML", "N_JOINTS", "ActiveEffects",
     "Box", "HDEffects",
     "ControlConfig", "DHTable", "Friction", "GearSize", "IKConfig", "IdentificationConfig",
-    "Integrator", "JointLimits", "Link", "Mat3", "OutputConfig", "Physics", "RobotConfig",
-    "Scenario", "ScenarioConfig", "SensorsConfig", "SimulationConfig", "TrajectoryConfig", "Unit", "Vec3",
+    "Integrator", "JointLimits", "Link", "Mat3", "OutputConfig", "Payload", "Physics",
+    "RobotConfig", "Scenario", "ScenarioConfig", "SensorsConfig", "SimulationConfig",
+    "TrajectoryConfig", "Unit", "Vec3",
     "Vec4", "Vec6", "apply_overrides", "digest", "error_source",
     "is_scenario", "load_robot", "load_scenario", "read_yaml", "required_sections",
     "resolve_raw", "scenario_robot_file", "section", "sensor_preset", "to_mapping", "validate",

@@ -1,7 +1,8 @@
 """``--set key=value``: command-line changes to a scenario's raw mapping.
 
-The key is the dotted path of the YAML key (list items by index: ``robot.links.2.mass=3``);
-the value is read as YAML. A quantity keeps its unit and source when only its value is
+The key is the dotted path of the YAML key (list items by index: ``robot.links.2.mass=3``,
+also inside a quantity's list: ``control.lqr_q.3.2=5``; a null or absent key with a default
+is created: ``robot.payload.mass=3``); the value is read as YAML. A quantity keeps its unit and source when only its value is
 given. Errors name the ``--set`` item they come from.
 """
 
@@ -16,16 +17,24 @@ from typing import Union
 
 import yaml
 
-from ur5_hd.config.quantities import field_type, unwrap
+from ur5_hd.config.quantities import field_type, unit_of, unwrap
 from ur5_hd.errors import ConfigError
 
 
-def _set_path(raw: dict, dotted: str, value, text: str) -> None:
-    """Set ``raw[a][b]...`` for ``a.b...``; quantities keep their unit (value replaced)."""
+def _set_path(raw: dict, dotted: str, value, text: str, cls=None) -> None:
+    """Set ``raw[a][b]...`` for ``a.b...``; quantities keep their unit (value replaced).
+
+    A number in the path indexes a list, also the list inside a quantity
+    (``control.lqr_q.3.2``: row 3, column 2 of the weights). With the config class ``cls``
+    the path may also name a key that is null or absent but has a default
+    (``robot.payload.mass=3`` adds a payload; its other fields keep their defaults); a
+    quantity created so gets its field's unit."""
     parts = dotted.split(".")
     node = raw
     for i, part in enumerate(parts):
         last = i == len(parts) - 1
+        if _is_quantity(node) and isinstance(node["value"], list) and part.lstrip("-").isdigit():
+            node = node["value"]                        # an index into a quantity's list
         if isinstance(node, list):
             try:
                 idx = int(part)
@@ -38,13 +47,64 @@ def _set_path(raw: dict, dotted: str, value, text: str) -> None:
             else:
                 node = node[idx]
             continue
+        here = ".".join(parts[:i + 1])
+        if cls is not None and isinstance(node, dict) and node.get(part) is None:
+            tp = field_type(cls, type_path(raw, parts[:i + 1]))
+            if tp is not None and last:
+                node[part] = _with_unit(tp, value)
+                return
+            if tp is not None and _section_of(tp) is not None:
+                node[part] = {}                         # an optional section, created
         if not isinstance(node, dict) or part not in node:
             known = sorted(node) if isinstance(node, dict) else []
-            raise ConfigError(".".join(parts[:i + 1]), text, f"an existing key; known here: {known}")
+            raise ConfigError(here, text, f"an existing key; known here: {known}")
         if last:
             node[part] = _merge_quantity(node[part], value)
         else:
             node = node[part]
+
+
+def _is_quantity(node) -> bool:
+    return isinstance(node, dict) and "value" in node and "unit" in node
+
+
+def type_path(raw: dict, parts) -> list:
+    """The path of ``parts`` (a ``--set`` key split at dots) for
+    :func:`~ur5_hd.config.quantities.field_type`: ``value`` inserted where an index goes
+    into a quantity's list (``control.lqr_q.3.2`` -> ``control.lqr_q.value.3.2``)."""
+    out, node = [], raw
+    for part in parts:
+        if _is_quantity(node) and part.lstrip("-").isdigit():
+            out.append("value")
+            node = node["value"]
+        out.append(part)
+        if isinstance(node, list) and part.lstrip("-").isdigit() and -len(node) <= int(part) < len(node):
+            node = node[int(part)]
+        elif isinstance(node, dict):
+            node = node.get(part)
+        else:
+            node = None
+    return out
+
+
+def _section_of(tp):
+    """The config class ``tp`` stands for (also ``X | None``), else None."""
+    tp = unwrap(tp)
+    if typing.get_origin(tp) in (Union, types.UnionType):
+        args = [unwrap(a) for a in typing.get_args(tp) if a is not type(None)]
+        tp = args[0] if len(args) == 1 else None
+    return tp if dataclasses.is_dataclass(tp) else None
+
+
+def _with_unit(tp, value):
+    """``value`` for a new key of field type ``tp``: a quantity gets ``{value, unit}``."""
+    unit = unit_of(tp)
+    if unit is None and typing.get_origin(unwrap(tp)) in (Union, types.UnionType):
+        units = [unit_of(a) for a in typing.get_args(unwrap(tp)) if unit_of(a)]
+        unit = units[0] if units else None
+    if unit is None or _is_quantity(value):
+        return value
+    return {"value": value, "unit": unit.symbol}
 
 
 def _merge_quantity(old, new):
@@ -74,9 +134,9 @@ def apply_overrides(raw: dict, overrides: list[str] | tuple[str, ...], cls=None)
             value = yaml.safe_load(text)
         except yaml.YAMLError:
             raise ConfigError(key, text, "a YAML value", source=_set_source(item)) from None
-        value = _coerce_numbers(field_type(cls, key.split(".")), value)
+        value = _coerce_numbers(field_type(cls, type_path(raw, key.split("."))), value)
         try:
-            _set_path(raw, key, value, text)
+            _set_path(raw, key, value, text, cls)
         except ConfigError as exc:
             raise ConfigError(exc.key, exc.value, exc.allowed, source=_set_source(item)) from None
     return raw
@@ -102,7 +162,7 @@ def _coerce_numbers(tp, value):
         except ValueError:
             return value
     if origin in (Union, types.UnionType):
-        if float in typing.get_args(tp) and isinstance(value, str):
+        if float in [unwrap(a) for a in typing.get_args(tp)] and isinstance(value, str):
             return _coerce_numbers(float, value)
         return value
     if origin is tuple and isinstance(value, list):

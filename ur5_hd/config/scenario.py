@@ -402,12 +402,17 @@ class SimulationConfig:
     run after the start ramp and the first ``steady_state_after_laps`` [1] laps at speed; it
     must last at least one lap, else metrics.json has ``steady_state: null`` and a warning.
     The run stops as diverged when a joint's tracking error exceeds ``divergence_error``
-    [rad], a state is not finite, or MuJoCo raises a warning."""
+    [rad], a state is not finite, or MuJoCo raises a warning. ``accuracy``: the physics
+    step of every simulation of the run (identification experiments, closed loop):
+    ``converged`` (robot.physics.timestep / integrator) or ``fast`` (fast_timestep /
+    fast_integrator), see :meth:`~ur5_hd.config.RobotConfig.at_accuracy`; the coupled
+    stability check always linearises the converged step."""
 
     spring: Literal["native", "callback"]
     initial_state: Literal["reference", "rest"]
     steady_state_after_laps: Annotated[float, Unit("1")]
     divergence_error: Annotated[float, Unit("rad")]
+    accuracy: Literal["converged", "fast"] = "converged"
 
     def __post_init__(self):
         v.positive("steady_state_after_laps.value", self.steady_state_after_laps, strict=False)
@@ -473,6 +478,9 @@ class ScenarioConfig:
     def __post_init__(self):
         if not self.name or any(c in self.name for c in "/\\ "):
             raise ConfigError("name", self.name, "a non-empty name without spaces or slashes")
+        # The one place where the physics step of a run is chosen: every stage reads
+        # config.robot.physics (frozen dataclass, hence object.__setattr__).
+        object.__setattr__(self, "robot", self.robot.at_accuracy(self.simulation.accuracy))
 
     @property
     def control_period(self) -> float:

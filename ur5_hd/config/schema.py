@@ -1,4 +1,4 @@
-"""JSON Schema of the YAML files, for editors (``ur5-hd schema robot|scenario``).
+"""JSON Schema of the YAML files, for editors (``ur5-hd schema robot|scenario|sweep``).
 
 The schema describes the files as written: every quantity is an object ``{value, unit,
 source}`` whose ``unit`` is a constant, unknown keys are not allowed, and a scenario's
@@ -18,7 +18,14 @@ from ur5_hd.config.robot import CONFIG_DIR, RobotConfig
 from ur5_hd.config.scenario import ScenarioConfig
 
 SCHEMA_DIR = CONFIG_DIR / "schema"
-KINDS = {"robot": RobotConfig, "scenario": ScenarioConfig}
+def _sweep_spec():
+    from ur5_hd.sweep.spec import SweepSpec
+
+    return SweepSpec
+
+
+#: file kind -> its config class (the sweep spec's model is imported on use)
+KINDS = {"robot": RobotConfig, "scenario": ScenarioConfig, "sweep": _sweep_spec}
 
 
 def _quantity_defaults(node) -> None:
@@ -36,8 +43,9 @@ def _quantity_defaults(node) -> None:
 
 
 def json_schema(kind: str) -> dict:
-    """The JSON Schema of a ``robot`` or ``scenario`` YAML file."""
+    """The JSON Schema of a ``robot``, ``scenario`` or ``sweep`` (spec) YAML file."""
     cls = KINDS[kind]
+    cls = cls() if kind == "sweep" else cls
     schema = TypeAdapter(cls).json_schema(mode="validation")
     _quantity_defaults(schema)
     if kind == "scenario":
@@ -66,7 +74,7 @@ def schema_path(kind: str):
 
 
 def cli_schema(args) -> int:
-    """``ur5-hd schema robot|scenario [--out F]``."""
+    """``ur5-hd schema robot|scenario|sweep [--out F]``."""
     text = schema_text(args.kind)
     if args.out is None:
         sys.stdout.write(text)
