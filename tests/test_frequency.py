@@ -77,7 +77,9 @@ def test_locked_joints_leave_exactly_m_kk(robot):
 
 @pytest.fixture(scope="module")
 def rigid_result():
-    cfg = load_scenario().config
+    # the report's gear: section 5's 4-state model is its (the full gear's hysteresis element
+    # makes small vibrations see K1 + k)
+    cfg = load_scenario(overrides=["robot.fidelity=seed"]).config
     return cfg, F.analyze(cfg, quiet=True, coupled=False)
 
 

@@ -155,7 +155,8 @@ def test_divergence_leaves_a_marked_partial_folder(tmp_path):
     row = "[100.0, 1.0e-2, 1.0e+6, 10.0]"       # uniform weights: unstable coupled (test_lqr)
     sc = load_scenario(None, [f"control.lqr_q=[{', '.join([row] * 6)}]",
                               "control.lqr_r=[1.0, 1.0, 1.0, 1.0, 1.0, 1.0]",
-                              "control.stability_check=warn", "control.check_points=1"])
+                              "control.stability_check=warn", "control.check_points=1",
+                              "robot.fidelity=seed"])       # lossless: it diverges within the run
     out = tmp_path / "bad"
     with pytest.raises(SimulationError, match=r"diverged at t = .* s, joint \d"):
         run_folder(sc, out, quiet=True, plots=False)

@@ -99,8 +99,8 @@ def _start_gear_experiments(config: ScenarioConfig, use_cache: bool, quiet: bool
     from ur5_hd.cache import is_cached
     from ur5_hd.identification import stiffness, transmission
 
-    if "fork" not in mp.get_all_start_methods():
-        return None
+    if "fork" not in mp.get_all_start_methods() or mp.current_process().daemon:
+        return None                       # (a pool's worker, e.g. a sweep's, has no children)
     if use_cache and all(is_cached(kind, mod.cache_key(config))
                          for kind, mod in (("stiffness", stiffness),
                                            ("transmission", transmission))):
