@@ -19,7 +19,7 @@ Spring modes (see :mod:`ur5_hd.model`):
   costs what a bare ``mj_step`` costs; ``mj_step`` and :meth:`Arm.step` are the same thing.
 * ``"callback"``: the native spring is switched off in this arm's model and the exact curve
   T(s) is added to ``qfrc_passive`` by a Python passive-force callback on every physics step
-  (the design card's realisation; :meth:`Arm.step` installs it, or use :meth:`Arm.stepping`
+  (:meth:`Arm.step` installs it, or use :meth:`Arm.stepping`
   around your own ``mj_step`` calls). It is the reference the native mode is tested against.
 
 With hysteresis or the transmission error on (``robot.effects``, fidelity ``full``) the

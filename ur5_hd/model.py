@@ -4,8 +4,8 @@ Kinematics (seed section 1): world = DH frame 0; body ``link{i}`` has the frame 
 so Table 1's centres of mass and inertia go in unchanged; ``q = 0`` is the DH zero pose.
 
 Each joint i of the *flexible* model (seed sections 2 and 5) is two hinges in series on the
-same axis z_{i-1}, with a rotor body between them (the design card's "rotor bodies coupled
-through tendon-free spring joints")::
+same axis z_{i-1}, with a rotor body between them: motor-side rotor bodies coupled to the links through
+tendon-free spring joints::
 
     link{i-1} --[hinge motor{i}: theta_i = q_w,i / N]--> rotor{i}
               --[hinge spring{i}: s_i, axis -z_{i-1}]---> link{i}
@@ -23,7 +23,8 @@ step with no Python: the joint stiffness K1 of ``spring{i}`` plus two fixed tend
 dead band |s| <= phi2); a MuJoCo tendon spring with ``springlength="-phi phi"`` pulls only
 outside its dead band, so the sum is the seed's curve (see :func:`_spring_tendons`). The
 ``"callback"`` mode of :class:`ur5_hd.arm.Arm` zeroes these and adds the curve from a Python
-passive-force callback instead (the design card's realisation, kept as the reference).
+passive-force callback instead (the same physics in Python, kept as the reference the
+native springs are tested against).
 
 Friction: on ``motor{i}`` (the flexspline angle q_w/N relative to the circular spline):
 viscous ``N^2 B_mw`` as joint damping (integrated implicitly), and the asymmetric Coulomb
