@@ -35,7 +35,7 @@ import mujoco
 import numpy as np
 
 from ur5_hd.arm import UNSTABLE_WARNINGS, Arm
-from ur5_hd.config import IdentificationConfig, RobotConfig, ScenarioConfig
+from ur5_hd.config import IdentificationConfig, RobotConfig, ScenarioConfig, digest
 from ur5_hd.errors import ConfigError, SimulationError
 from ur5_hd.model import build_model
 
@@ -120,6 +120,15 @@ def check(arm: Arm, experiment: str, t: float, bound: np.ndarray) -> None:
             f"integrator is unstable with robot.physics.timestep = {dt:g} s; use a smaller "
             "timestep (the stiffest spring mode bounds it, see configs/ur5.yaml) or a lower "
             "identification.drive_bandwidth")
+
+
+def gear_experiment_key(algorithm: str, config: ScenarioConfig, fields: tuple[str, ...]) -> str:
+    """Cache key of a gear experiment (stiffness loop, transmission error): digest of the
+    experiment's ``algorithm`` version, the robot, the control period [s] and the
+    identification keys ``fields`` it reads."""
+    ident = config.identification
+    return digest(algorithm, config.robot, config.control_period,
+                  {k: getattr(ident, k) for k in fields})
 
 
 def key_fields(section, exclude: tuple[str, ...]) -> dict:

@@ -44,7 +44,7 @@ import numpy as np
 
 from ur5_hd.arm import Arm
 from ur5_hd.cache import cached
-from ur5_hd.config import RobotConfig, ScenarioConfig, digest
+from ur5_hd.config import RobotConfig, ScenarioConfig
 from ur5_hd.identification import rig
 from ur5_hd.io import atomic_savez
 from ur5_hd.model import build_drive_rig
@@ -291,9 +291,7 @@ def read_back(peak_loop: Loop, rated_loop: Loop, T1: float, T2: float, TL: float
 
 def cache_key(config: ScenarioConfig) -> str:
     """Digest of every input: the robot, the control period [s] and :data:`KEY_FIELDS`."""
-    ident = config.identification
-    return digest(ALGORITHM, config.robot, config.control_period,
-                  {k: getattr(ident, k) for k in KEY_FIELDS})
+    return rig.gear_experiment_key(ALGORITHM, config, KEY_FIELDS)
 
 
 def _compute(config: ScenarioConfig, quiet: bool) -> dict[str, np.ndarray]:

@@ -41,7 +41,7 @@ import numpy as np
 
 from ur5_hd.arm import Arm
 from ur5_hd.cache import cached
-from ur5_hd.config import RobotConfig, ScenarioConfig, digest
+from ur5_hd.config import RobotConfig, ScenarioConfig
 from ur5_hd.identification import rig
 from ur5_hd.identification.stiffness import ARCMIN, gear_joints, size_key
 from ur5_hd.io import atomic_savez
@@ -196,9 +196,7 @@ def joint_maps(arrays: dict[str, np.ndarray], robot: RobotConfig) -> list[ErrorM
 
 def cache_key(config: ScenarioConfig) -> str:
     """Digest of every input: the robot, the control period [s] and :data:`KEY_FIELDS`."""
-    ident = config.identification
-    return digest(ALGORITHM, config.robot, config.control_period,
-                  {k: getattr(ident, k) for k in KEY_FIELDS})
+    return rig.gear_experiment_key(ALGORITHM, config, KEY_FIELDS)
 
 
 def _compute(config: ScenarioConfig, quiet: bool) -> dict[str, np.ndarray]:
