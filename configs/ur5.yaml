@@ -221,12 +221,13 @@ physics:
   # mode need not: the controller does not act on it), chosen by
   # `scripts/timestep_study.py --accuracy` on the default scenario and the robustness
   # extremes (README "Accuracy"): report scheme within 1 % of the 50 us run, inverse
-  # dynamics within 1 um; 250 us misses the 1 um (1.4 um), RK4 converges better but
-  # costs as much as Euler at 50 us, discrete's numerical damping moves the peak torques.
+  # dynamics within 1 um. With the full gear 100 us passes (worst 0.37 of the bound) and
+  # 200 us fails: the Maxwell-slip element (hysteresis_slip_timeconst = 200 us) is one step
+  # long there and diverges; on the seed gear 200 us passes and 250 us misses the 1 um.
   fast_timestep:
-    value: 2.0e-4
+    value: 1.0e-4
     unit: s
-    source: "scripts/timestep_study.py --accuracy (README 'Accuracy')"
+    source: "scripts/timestep_study.py --accuracy, full gear (README 'Accuracy')"
   fast_integrator: Euler
   friction_solref_timeconst:
     value: 1.0e-4
