@@ -13,7 +13,7 @@ $(VENV)/.installed: pyproject.toml
 install: $(VENV)/.installed
 
 test: install
-	MUJOCO_GL=egl $(PY) -m pytest
+	MUJOCO_GL=egl $(PY) -m pytest -n auto --dist loadfile
 
 run: install
 	$(VENV)/bin/ur5-hd simulate
