@@ -322,17 +322,7 @@ class Arm:
         sin, cos = math.sin, math.cos
         fx = self.effects
         if fx.transmission_error and fx.hysteresis and self.spring_mode == "native":
-            def passive(m, d):
-                if m is not model and m._address not in mine:
-                    if previous is not None:
-                        previous(m, d)
-                    return
-                if d is own:
-                    qpos, f = qpos_own, frc_own
-                else:
-                    qpos, f = d.qpos, d.qfrc_passive
-                q = qpos.tolist()
-                out = f.tolist()
+            def forces(q, out):
                 for iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, k1, p1, torque, _, k, F, a2, a1, n2, a2n2 \
                         in tables:
                     s = q[iq_s]
@@ -350,8 +340,33 @@ class Arm:
                     out[iv_s] -= dt + h
                     out[iv_z] += h - F if h > F else (h + F if h < -F else 0.0)
                     out[iv_t] -= (tx + h) * (a2n2 * cos(x2) + a1 * cos(th))
-                f[:] = out
-            return passive
+        else:
+            def forces(q, out):
+                for iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, k1, p1, torque, native, k, F, a2, a1, n2, a2n2 \
+                        in tables:
+                    s = q[iq_s]
+                    if a2n2 == 0.0:  # no transmission error: x = s
+                        x = s
+                        tx = 0.0 if native else torque(s)
+                        dt = tx
+                        de = 0.0
+                    else:
+                        th = q[iq_t]
+                        x2 = n2 * th
+                        e = a2 * sin(x2) + a1 * sin(th)
+                        de = a2n2 * cos(x2) + a1 * cos(th)
+                        x = s + e
+                        tx = torque(x)
+                        dt = tx - torque(s) if native else tx
+                    if iv_z >= 0:
+                        h = k * (x - q[iq_z])
+                        out[iv_s] -= dt + h
+                        out[iv_z] += h - F if h > F else (h + F if h < -F else 0.0)
+                        tx += h
+                    else:
+                        out[iv_s] -= dt
+                    if de != 0.0:
+                        out[iv_t] -= tx * de
 
         def passive(m, d):
             if m is not model and m._address not in mine:
@@ -362,33 +377,8 @@ class Arm:
                 qpos, f = qpos_own, frc_own
             else:
                 qpos, f = d.qpos, d.qfrc_passive
-            q = qpos.tolist()
             out = f.tolist()
-            for iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, k1, p1, torque, native, k, F, a2, a1, n2, a2n2 \
-                    in tables:
-                s = q[iq_s]
-                if a2n2 == 0.0:  # no transmission error: x = s
-                    x = s
-                    tx = 0.0 if native else torque(s)
-                    dt = tx
-                    de = 0.0
-                else:
-                    th = q[iq_t]
-                    x2 = n2 * th
-                    e = a2 * sin(x2) + a1 * sin(th)
-                    de = a2n2 * cos(x2) + a1 * cos(th)
-                    x = s + e
-                    tx = torque(x)
-                    dt = tx - torque(s) if native else tx
-                if iv_z >= 0:
-                    h = k * (x - q[iq_z])
-                    out[iv_s] -= dt + h
-                    out[iv_z] += h - F if h > F else (h + F if h < -F else 0.0)
-                    tx += h
-                else:
-                    out[iv_s] -= dt
-                if de != 0.0:
-                    out[iv_t] -= tx * de
+            forces(qpos.tolist(), out)
             f[:] = out
         return passive
 
