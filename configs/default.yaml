@@ -184,9 +184,10 @@ simulation:
     value: 0.1
     unit: rad
     source: "design choice: a joint error this large means the loop has diverged"
-  # converged: robot.physics.timestep / integrator (the stiffest mode converges) | fast:
-  # robot.physics.fast_timestep / fast_integrator (tracking, torques and poles converge;
-  # scripts/timestep_study.py --accuracy). Applies to every simulation of the run.
+  # converged: robot.physics.timestep / integrator / solver (the stiffest mode converges) |
+  # fast: robot.physics.fast_timestep / fast_integrator / fast_solver (tracking, torques and
+  # poles converge; scripts/timestep_study.py --accuracy). The closed loop's step: the
+  # identification experiments and the stability check always use the converged one.
   accuracy: converged
 
 output:

@@ -403,10 +403,11 @@ class SimulationConfig:
     must last at least one lap, else metrics.json has ``steady_state: null`` and a warning.
     The run stops as diverged when a joint's tracking error exceeds ``divergence_error``
     [rad], a state is not finite, or MuJoCo raises a warning. ``accuracy``: the physics
-    step of every simulation of the run (identification experiments, closed loop):
-    ``converged`` (robot.physics.timestep / integrator) or ``fast`` (fast_timestep /
-    fast_integrator), see :meth:`~ur5_hd.config.RobotConfig.at_accuracy`; the coupled
-    stability check always linearises the converged step."""
+    step of the closed loop: ``converged`` (robot.physics.timestep / integrator / solver)
+    or ``fast`` (fast_timestep / fast_integrator / fast_solver), see
+    :meth:`~ur5_hd.config.RobotConfig.at_accuracy`; the identification experiments
+    (:func:`ur5_hd.identification.rig.at_converged_step`) and the coupled stability check
+    always use the converged step."""
 
     spring: Literal["native", "callback"]
     initial_state: Literal["reference", "rest"]

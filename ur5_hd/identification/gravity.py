@@ -189,6 +189,7 @@ def identify_gravity(config: ScenarioConfig, trajectory, *, use_cache: bool = Tr
     """Hold torques along ``trajectory`` (a :class:`ur5_hd.ik.JointTrajectory` or anything
     with ``t`` [s] (n,) and ``q`` [rad] (n, 6)): the model's for every sample and the
     experiment's for ``identification.hold_samples`` of them."""
+    config = rig.at_converged_step(config)
     arrays, _ = cached("gravity", cache_key(config, trajectory),
                        lambda: _compute(config, trajectory, quiet), enabled=use_cache)
     return GravityResult(**{k: np.asarray(arrays[k]) for k in GravityResult._fields})

@@ -219,6 +219,7 @@ def _compute(config: ScenarioConfig, quiet: bool) -> dict[str, np.ndarray]:
 def identify_inertia(config: ScenarioConfig, *, use_cache: bool = True,
                      quiet: bool = True) -> InertiaResult:
     """Run (or read from the cache) the eight ramp experiments of seed Table 3."""
+    config = rig.at_converged_step(config)
     arrays, _ = cached("inertia", cache_key(config), lambda: _compute(config, quiet),
                        enabled=use_cache)
     return InertiaResult(**{k: np.asarray(arrays[k]) for k in InertiaResult._fields})

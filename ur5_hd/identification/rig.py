@@ -152,6 +152,24 @@ def drive_gains(arm: Arm, ident: IdentificationConfig) -> DriveGains:
                       arm.ratio.copy())
 
 
+def at_converged_step(config: ScenarioConfig) -> ScenarioConfig:
+    """``config`` with the converged physics step (``simulation.accuracy: converged``).
+
+    Every identification experiment measures the plant, not the closed loop, and runs at
+    the converged step whatever ``simulation.accuracy`` says, so both settings share its
+    results and cache entries and a fast run's controller is designed from the same
+    identified numbers as a converged one: the gears' datasheet experiments
+    (:mod:`.stiffness`, :mod:`.transmission`) put a light output inertia on one flexspline,
+    a mode stiffer than the arm's that the fast step does not resolve; the hold experiment
+    of :mod:`.gravity` at the fast step settles to other hold torques (a 5 kg payload's
+    inverse-dynamics run then moves by 1.1 um, the bound of the fast setting)."""
+    if config.simulation.accuracy == "converged":
+        return config
+    return dataclasses.replace(
+        config, robot=config.robot.converged_physics(),
+        simulation=dataclasses.replace(config.simulation, accuracy="converged"))
+
+
 def steps_per_period(config: ScenarioConfig) -> int:
     """Physics steps per control period [1], for the rig and the closed-loop simulation alike
     (:mod:`ur5_hd.simulation` uses this one): the control period

@@ -328,6 +328,7 @@ def identify_stiffness(config: ScenarioConfig, *, use_cache: bool = True,
                        quiet: bool = True) -> dict[str, np.ndarray]:
     """Run (or read from the cache) the stiffness loops of every gear size; the arrays of
     ``stiffness.npz`` (module docstring)."""
+    config = rig.at_converged_step(config)
     arrays, _ = cached("stiffness", cache_key(config), lambda: _compute(config, quiet),
                        enabled=use_cache)
     return arrays

@@ -223,6 +223,7 @@ def identify_transmission(config: ScenarioConfig, *, use_cache: bool = True,
                           quiet: bool = True) -> dict[str, np.ndarray]:
     """Run (or read from the cache) one unloaded output turn of every gear size; the arrays
     of ``transmission.npz`` (module docstring)."""
+    config = rig.at_converged_step(config)
     arrays, _ = cached("transmission", cache_key(config), lambda: _compute(config, quiet),
                        enabled=use_cache)
     return arrays
