@@ -54,7 +54,8 @@ def main() -> None:
     def run_loop(c, d):
         arm, ctl = S.loop_controller(c, d)
         S.initial_state(arm, d.feedforward, c.simulation.initial_state)
-        res = S.closed_loop(arm, ctl, d.nsub, c.simulation.divergence_error)
+        res = S.closed_loop(arm, ctl, d.nsub, c.simulation.divergence_error,
+                            lead=S.velocity_lead(c.robot.physics))
         assert res.failure is None, res.failure
         return res.wall
 

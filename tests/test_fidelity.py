@@ -48,7 +48,10 @@ def test_bad_fidelity_values_name_the_key(item, key):
     assert key in str(exc.value)
 
 
-def test_seed_fidelity_reproduces_the_report_model_run(tmp_path, capsys):
+def test_seed_fidelity_reproduces_the_report_model_run(tmp_path, capsys, monkeypatch):
+    # the Python callbacks: the computation that wrote the fixture (tests/test_native.py
+    # holds the compiled ones to round-off of it)
+    monkeypatch.setenv("UR5_HD_CALLBACKS", "python")
     out = tmp_path / "seed"
     argv = ["simulate", "--no-plots", "--quiet", "--out", str(out)]
     for s in _seed_overrides():

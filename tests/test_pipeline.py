@@ -90,15 +90,22 @@ def test_phase_fit_with_one_pose_is_that_pose():
 @pytest.fixture(scope="module")
 def default_runs(tmp_path_factory):
     """``ur5-hd simulate --no-plots`` of the default scenario, with the measured gravity (the
-    default) and with ``identification.gravity_source=model``."""
+    default) and with ``identification.gravity_source=model``, on the Python callbacks:
+    the computation that wrote the fixture (the compiled controller sums in another order,
+    tests/test_native.py holds it to round-off)."""
     base = tmp_path_factory.mktemp("pipeline")
     out = {}
+    mp = pytest.MonkeyPatch()
+    mp.setenv("UR5_HD_CALLBACKS", "python")
     model = ["--set", "identification.gravity_source=model"]
     seed = ["--set", "robot.fidelity=seed"]                   # the fixture's gear
-    for name, extra in (("measured", []), ("model", model)):
-        assert main(["simulate", "--no-plots", "--quiet", "--out", str(base / name)]
-                    + seed + extra) == 0
-        out[name] = json.loads((base / name / "metrics.json").read_text())
+    try:
+        for name, extra in (("measured", []), ("model", model)):
+            assert main(["simulate", "--no-plots", "--quiet", "--out", str(base / name)]
+                        + seed + extra) == 0
+            out[name] = json.loads((base / name / "metrics.json").read_text())
+    finally:
+        mp.undo()
     return out
 
 

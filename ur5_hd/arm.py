@@ -41,7 +41,9 @@ from typing import Literal, NamedTuple
 import mujoco
 import numpy as np
 
+from ur5_hd import native
 from ur5_hd.config import N_JOINTS, RobotConfig
+from ur5_hd.errors import ModelError
 from ur5_hd.harmonic_drive import drives
 
 SpringMode = Literal["native", "callback"]
@@ -123,6 +125,8 @@ class Arm:
         self._needs_callback = (spring == "callback" or self.effects.transmission_error
                                 or self.effects.hysteresis)
         self._cb_joints = self._callback_tables()
+        #: the compiled twin of the passive callback (:mod:`ur5_hd.native`; None: Python)
+        self.native = native.library() if self._needs_callback else None
         #: the passive-force callback body, ``_passive(m, d)`` (see :meth:`_make_passive`)
         self._passive = self._make_passive()
         self._callback_installed = False
@@ -301,6 +305,19 @@ class Arm:
                         2.0 * dr.ratio, 2.0 * dr.ratio * te.input2 if te_on else 0.0))
         return out
 
+    def _native_table(self) -> np.ndarray:
+        """The callback tables as the compiled callback takes them: per joint the
+        :data:`ur5_hd.native.N_PARAM` numbers iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, native,
+        K1, K2 - K1, phi1, K3 - K2, phi2, k, F, a2, a1, 2N, 2N a2 (hd_callbacks.c)."""
+        rows = []
+        for row, dr in zip(self._cb_joints, self.drives):
+            (iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, k1, _, _, native_curve, k, F, a2, a1, n2,
+             a2n2) = row
+            (dk2, p1), (dk3, p2) = dr.curve.dead_bands
+            rows.append([iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, float(native_curve), k1, dk2, p1,
+                         dk3, p2, k, F, a2, a1, n2, a2n2])
+        return np.array(rows, dtype=float)
+
     def _make_passive(self, copies=(), previous=None):
         """The passive-force callback for this arm's model (and the models ``copies`` of the
         same layout; any ``mjData``; other models go to ``previous``), a closure over plain
@@ -400,8 +417,27 @@ class Arm:
             yield self
             return
         previous = mujoco.get_mjcb_passive()  # another arm's callback: chain, then restore
-        cb = self._make_passive(copies, previous)
+        lib = self.native
         was_installed = self._callback_installed
+        if lib is not None and (previous is None or previous is lib.passive):
+            # the compiled callback serves every registered model (other arms' included)
+            models = (self.model, *copies)
+            table = self._native_table()
+            for m in models:
+                lib.register(m, table)
+            mujoco.set_mjcb_passive(lib.passive)
+            self._callback_installed = True
+            try:
+                yield self
+            finally:
+                mujoco.set_mjcb_passive(previous)
+                for m in models:
+                    lib.unregister(m)
+                self._callback_installed = was_installed
+            return
+        owner = native.owner_of(previous)   # the compiled callback, from Python
+        chained = owner.call_passive if owner is not None else previous
+        cb = self._make_passive(copies, chained)
         mujoco.set_mjcb_passive(cb)
         self._callback_installed = True
         try:

@@ -18,6 +18,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
+from ur5_hd import native
 from ur5_hd.arm import UNSTABLE_WARNINGS, Arm
 from ur5_hd.config import N_JOINTS, ScenarioConfig
 from ur5_hd.control import feedforward as ffm
@@ -26,6 +27,7 @@ from ur5_hd.control.design import Design
 from ur5_hd.control.digital import (DigitalController, drive_model, limit_torques,
                                     sensor_metrics, velocity_estimates)
 from ur5_hd.control.sensors import encoders, torque_limits
+from ur5_hd.errors import SimulationError
 from ur5_hd.progress import Progress
 
 #: MuJoCo warnings that mean the integration went wrong: the instability warnings, and a
@@ -56,13 +58,35 @@ class LoopResult(NamedTuple):
     sensors: dict | None = None
 
 
+def velocity_lead(physics) -> float:
+    """How far ahead of MuJoCo's ``qvel`` [s] the controller reads the velocity: h/2 under
+    ``simulation.accuracy: fast`` with an Euler-type integrator, else 0.
+
+    Euler, implicit and implicitfast advance the velocity first and then the position with
+    the new velocity, so after a step ``qvel`` is the mean velocity over that step, half a
+    step behind the instant of ``qpos``; a sensor sampled at t_k reads
+    v(t_k) = qvel + (h/2) qacc + O(h^2) (``qacc`` of the step just taken). At the fast step
+    (200 us) the half step moves the inverse-dynamics scheme's error by about 1 um and the
+    joint errors by a factor of up to 3 (scripts/timestep_study.py --accuracy); at the
+    converged step (50 us) by 0.04 um and 0.15 %, inside its tolerance, so the converged
+    loop reads ``qvel`` as it is."""
+    dt, integ, _ = physics.converged
+    if (physics.timestep, physics.integrator) == (dt, integ) \
+            or physics.integrator not in ("Euler", "implicit", "implicitfast"):
+        return 0.0
+    return 0.5 * physics.timestep
+
+
 def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: float,
-                progress: Progress | None = None, n: int | None = None) -> LoopResult:
+                progress: Progress | None = None, n: int | None = None,
+                lead: float = 0.0) -> LoopResult:
     """Run the controller on ``arm`` for ``n`` periods (default: the whole reference).
 
-    Each period k: read z = [qpos, qvel] (the encoders), command
-    tau_w = offset[k] - Kc z, hold it for ``nsub`` physics steps. Stops at the first
-    non-finite torque, MuJoCo warning, or joint error above ``divergence_error`` [rad]."""
+    Each period k: read z = [qpos, qvel + lead qacc] (the encoders; ``lead`` [s] of
+    :func:`velocity_lead`, from the second period on: the first reads the initial state
+    itself), command tau_w = offset[k] - Kc z, hold it for ``nsub`` physics steps. Stops
+    at the first non-finite torque, MuJoCo warning, or joint error above
+    ``divergence_error`` [rad]."""
     m, d = arm.model, arm.data
     nq = m.nq
     n = len(controller.ff.t) if n is None else n
@@ -83,15 +107,23 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
     # the per-period work is a few small array operations: written into preallocated rows
     # (no temporaries), with the arm's buffers bound once -- at a 200 us physics step
     # (simulation.accuracy: fast) Python is a third of the period's cost
-    qpos, qvel, ctrl = d.qpos, d.qvel, d.ctrl
+    qpos, qvel, qacc, ctrl = d.qpos, d.qvel, d.qacc, d.ctrl
     Kz = np.empty(N_JOINTS)
+    ahead = np.empty(m.nv)
     mj_step, matmul, subtract = mujoco.mj_step, np.matmul, np.subtract
+    lib = None if digital or m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4 \
+        else native.library()
+    if lib is not None:
+        return _closed_loop_native(arm, lib, controller, nsub, divergence_error, progress, n,
+                                   Z, U, ctrl_slice, lead)
     t0 = time.perf_counter()
     with arm.stepping():
         for k in range(n):
             z = Z[k]
             z[:nq] = qpos
             z[nq:] = qvel
+            if lead and k:
+                z[nq:] += np.multiply(qacc, lead, out=ahead)
             u = U[k]
             if digital:                     # encoders, estimator, delay, torque limits
                 u[:] = controller.torque(k, z)
@@ -112,6 +144,63 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
     done = n if failure is None else failure[3]
     sat = controller.saturated.copy() if digital else None
     return LoopResult(Z[:done], U[:done], done, wall, failure and failure[:3], sat)
+
+
+def _closed_loop_native(arm: Arm, lib, controller: Controller, nsub: int,
+                        divergence_error: float, progress: Progress | None, n: int,
+                        Z: np.ndarray, U: np.ndarray, ctrl_slice, lead: float) -> LoopResult:
+    """:func:`closed_loop` with the compiled control callback (:mod:`ur5_hd.native`): the
+    same feedback, evaluated in C at each period's first physics step, and the physics
+    advanced ten periods per ``mj_step`` call; between calls Python checks the state for
+    divergence exactly where the Python loop does (every tenth period, before it is
+    stepped). Not for RK4, whose four stages each call the controller."""
+    m, d = arm.model, arm.data
+    nq = m.nq
+    offset, Kc = controller.offset, controller.Kc
+    act = np.arange(m.nu)[ctrl_slice] if isinstance(ctrl_slice, slice) else np.asarray(ctrl_slice)
+    q_des = controller.ff.q_des
+    mq, sq = arm.motor_qpos, arm.spring_qpos
+    warn = [d.warning[w] for w in _BAD_WARNINGS]
+    failure = None
+    every = max(1, n // 200)
+    period = nsub * m.opt.timestep
+    keep = lib.control_begin(m, d, offset, Kc, act, Z, U, d.time, period, lead)
+    previous = mujoco.get_mjcb_control()
+    z = np.empty(nq + m.nv)
+    t0 = time.perf_counter()
+    mujoco.set_mjcb_control(lib.control)
+    try:
+        with arm.stepping():
+            k = 0
+            while k < n:
+                z[:nq] = d.qpos
+                z[nq:] = d.qvel
+                if lead and k:
+                    z[nq:] += lead * d.qacc
+                u = offset[k] - Kc @ z
+                e = np.abs(z[mq] - z[sq] - q_des[k])
+                us = float(u.sum())
+                if not (-1e12 < us < 1e12) or not (e.max() < divergence_error) \
+                        or any(w.number for w in warn):
+                    Z[k], U[k] = z, u
+                    failure = _failure(k, controller.ff.t[k], e, u, warn, divergence_error)
+                    break
+                chunk = min(10, n - k)
+                mujoco.mj_step(m, d, nsub * chunk)
+                if progress is not None and (k // every) != ((k + chunk) // every):
+                    progress.update(k + chunk)
+                k += chunk
+    finally:
+        mujoco.set_mjcb_control(previous)
+        done_c = lib.control_periods()
+        lib.control_end()
+        del keep
+    wall = time.perf_counter() - t0
+    if failure is None and done_c != n:
+        raise SimulationError(f"the compiled controller commanded {done_c} of {n} periods "
+                              "(the physics time did not advance by the control period)")
+    done = n if failure is None else failure[3]
+    return LoopResult(Z[:done], U[:done], done, wall, failure and failure[:3], None)
 
 
 def _failure(k, t, e, u, warn, limit):
@@ -193,7 +282,8 @@ def simulate(config: ScenarioConfig, des: Design, *, quiet: bool = True):
     arm, ctl = loop_controller(config, des)
     initial_state(arm, des.feedforward, config.simulation.initial_state)
     bar = Progress("simulate", len(des.feedforward.t), quiet=quiet)
-    loop = closed_loop(arm, ctl, des.nsub, config.simulation.divergence_error, bar)
+    loop = closed_loop(arm, ctl, des.nsub, config.simulation.divergence_error, bar,
+                       lead=velocity_lead(robot.physics))
     if loop.failure is None:
         bar.done()
     elif not quiet:
