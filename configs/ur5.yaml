@@ -217,18 +217,23 @@ physics:
   gravity: {value: [0.0, 0.0, -9.81], unit: m/s^2, source: "standard gravity, along -z0"}
   timestep: {value: 5.0e-5, unit: s}
   integrator: Euler
+  # MuJoCo's constraint solver; it solves the gears' Coulomb friction (frictionloss rows)
+  solver: Newton
   # simulation.accuracy: fast -- the cheapest step whose tracking converges (the wrist-3
   # mode need not: the controller does not act on it), chosen by
   # `scripts/timestep_study.py --accuracy` on the default scenario and the robustness
   # extremes (README "Accuracy"): report scheme within 1 % of the 50 us run, inverse
-  # dynamics within 1 um. With the full gear 100 us passes (worst 0.37 of the bound) and
-  # 200 us fails: the Maxwell-slip element (hysteresis_slip_timeconst = 200 us) is one step
-  # long there and diverges; on the seed gear 200 us passes and 250 us misses the 1 um.
+  # dynamics within 1 um. Euler at 200 us with PGS passes, its worst metric at 0.997 of the
+  # bound (the report scheme's joint-1 peak flexspline torque at stiffness x0.8; the loop
+  # reads the velocity at the sample instant, ur5_hd.simulation.velocity_lead); 1 ms / 6
+  # (166.7 us) passes with more room (0.77) at 0.84 x the speed; 250 us fails (1.32).
   fast_timestep:
-    value: 1.0e-4
+    value: 2.0e-4
     unit: s
     source: "scripts/timestep_study.py --accuracy, full gear (README 'Accuracy')"
   fast_integrator: Euler
+  # PGS solves the six frictionloss rows a quarter faster than Newton, to the same result
+  fast_solver: PGS
   friction_solref_timeconst:
     value: 1.0e-4
     unit: s
@@ -241,14 +246,19 @@ physics:
   # motor side at half breakaway on an HFUS-14); one noslip iteration holds it to round-off
   # (< 1e-17 rad) for +5 % step cost (tests/test_harmonic_drive.py).
   noslip_iterations: 1
-  hysteresis_slip_timeconst:
-    value: 2.0e-4
-    unit: s
+  hysteresis_slip_steps:
+    value: 1.0
+    unit: "1"
     source: >-
       numerical (not physical): the Maxwell-slip element is massless; MuJoCo integrates it
-      as a hinge with viscous damping k tau and armature k tau^2/8 (overdamped), so it
-      follows the torsion with a lag tau; 4 steps keep it stable and its rate-dependent
-      torque k tau ds/dt below 1e-3 Nm at the loops' torsion rates (1e-3 rad/s).
+      as a hinge with viscous damping k tau and armature k tau^2/8 (overdamped), tau = this
+      many physics steps, so that it follows the torsion with the lag of one step: the
+      rate-independent element as the step shrinks, the same discrete element at every
+      step. Its rate-dependent torque k tau ds/dt stays below 1e-3 Nm at the loops' torsion
+      rates (1e-3 rad/s); one step is stable (relaxation factor dt/tau = 1 per step). A
+      fixed 200 us lag made the converged (50 us) and fast (200 us) runs integrate two
+      different elements: the report scheme's peak flexspline torques then differed by 1.1 %
+      at stiffness x1.2 (scripts/timestep_study.py --accuracy).
   rotor_placeholder_mass:
     value: 1.0e-12
     unit: kg

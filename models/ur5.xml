@@ -2,7 +2,7 @@
 <mujoco model="ur5_hd">
   <compiler angle="radian" inertiafromgeom="false" />
   <option timestep="5e-05" noslip_iterations="1">
-    <flag contact="disable" />
+    <flag contact="disable" island="disable" />
   </option>
   <size nkey="1" />
   <visual>
@@ -105,27 +105,27 @@
     </body>
     <body name="slip1">
       <inertial pos="0.0 0.0 0.001" mass="1e-12" diaginertia="1e-12 1e-12 1e-12" quat="1.0 0.0 0.0 0.0" />
-      <joint name="slip1" armature="2e-05" damping="0.8" />
+      <joint name="slip1" armature="1.25e-06" damping="0.2" />
     </body>
     <body name="slip2">
       <inertial pos="0.0 0.0 0.001" mass="1e-12" diaginertia="1e-12 1e-12 1e-12" quat="1.0 0.0 0.0 0.0" />
-      <joint name="slip2" armature="2e-05" damping="0.8" />
+      <joint name="slip2" armature="1.25e-06" damping="0.2" />
     </body>
     <body name="slip3">
       <inertial pos="0.0 0.0 0.001" mass="1e-12" diaginertia="1e-12 1e-12 1e-12" quat="1.0 0.0 0.0 0.0" />
-      <joint name="slip3" armature="2e-05" damping="0.8" />
+      <joint name="slip3" armature="1.25e-06" damping="0.2" />
     </body>
     <body name="slip4">
       <inertial pos="0.0 0.0 0.001" mass="1e-12" diaginertia="1e-12 1e-12 1e-12" quat="1.0 0.0 0.0 0.0" />
-      <joint name="slip4" armature="5.8750000000000005e-06" damping="0.23500000000000001" />
+      <joint name="slip4" armature="3.6718750000000003e-07" damping="0.058750000000000004" />
     </body>
     <body name="slip5">
       <inertial pos="0.0 0.0 0.001" mass="1e-12" diaginertia="1e-12 1e-12 1e-12" quat="1.0 0.0 0.0 0.0" />
-      <joint name="slip5" armature="5.8750000000000005e-06" damping="0.23500000000000001" />
+      <joint name="slip5" armature="3.6718750000000003e-07" damping="0.058750000000000004" />
     </body>
     <body name="slip6">
       <inertial pos="0.0 0.0 0.001" mass="1e-12" diaginertia="1e-12 1e-12 1e-12" quat="1.0 0.0 0.0 0.0" />
-      <joint name="slip6" armature="5.8750000000000005e-06" damping="0.23500000000000001" />
+      <joint name="slip6" armature="3.6718750000000003e-07" damping="0.058750000000000004" />
     </body>
   </worldbody>
   <tendon>

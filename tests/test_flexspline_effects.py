@@ -65,6 +65,16 @@ def test_damping_from_the_logarithmic_decrement(robot, variant, joint, J):
 
 # ---- hysteresis -----------------------------------------------------------------------------
 
+def _off_breaks(arm: Arm, T: np.ndarray, margin: float) -> np.ndarray:
+    """Where the applied torque ``T`` [Nm] is more than ``margin`` [Nm] from every torque at
+    which a branch of the loop crosses a break of the curve (+-T1 +-F, +-T2 +-F, F the
+    slip torque): there the stiffness steps and the rig's two-mass mode rings, a dynamic
+    effect of the rig's inertia, not of the gear model."""
+    c, F = arm.curves[0], arm.hysteresis_elements[0].slip_torque
+    breaks = np.array([sg * Tb + sf * F for Tb in (c.T1, c.T2) for sg in (-1, 1) for sf in (-1, 1)])
+    return (np.abs(np.asarray(T)[..., None] - breaks) > margin).all(axis=-1)
+
+
 def _loop(arm: Arm, period: float, cycles: float = 1.25):
     """Datasheet loop on the rig: output torque T(t) = TN sin(2 pi t / period) on the load
     with the same torque on the rotor (N tau_w = T: no net torque, the drive stays put and
@@ -142,7 +152,13 @@ def test_datasheet_loop_gives_hysteresis_loss_and_lost_motion(robot, variant, jo
     w_rig = int(round(1 / (f_rig * 1e-3)))
     gap = np.convolve(arm.drives[0].quasi_static_loop(x, z0=0.0) - T, np.ones(w_rig) / w_rig,
                       mode="valid")
-    assert np.abs(gap[T.size // 2:]).max() < 3 * v, (np.abs(gap[T.size // 2:]).max(), v)
+    half = slice(T.size // 2, gap.size)
+    # away from the curve's breaks (where the rig rings) within the viscous torques, and on
+    # the median far inside them
+    away = _off_breaks(arm, T[half], 0.05 * TN)
+    assert away.mean() > 0.5
+    assert np.abs(gap[half][away]).max() < 3 * v, (np.abs(gap[half][away]).max(), v)
+    assert np.median(np.abs(gap[half])) < 0.5 * v
     # the loading branch reaches the datasheet curve shifted by the slip torque: at +TN the
     # torsion is phi(TN - F) (all three regions crossed)
     assert x[q - 1] == pytest.approx(arm.curves[0].torsion(TN - F), rel=2e-3)
@@ -150,11 +166,12 @@ def test_datasheet_loop_gives_hysteresis_loss_and_lost_motion(robot, variant, jo
 
 def test_loops_close_and_do_not_depend_on_the_rate(robot, variant):
     """The second cycle retraces the first (closed loop, no drift of the state), and a loop
-    10 x slower is the same loop: at every torque level of both unloading branches the
-    torsions differ by less than the model's two viscous terms allow at the faster rate,
-    (c + k tau) |dx/dt|max / K1 (flexspline damping c, the slider's k tau; +10 % for the
-    rig's two-mass ringing on top of the 1 ms samples' largest rate), which is 3 % of the
-    loop's width."""
+    10 x slower is the same loop: at every torque level of both unloading branches (away
+    from the curve's breaks, where the faster loop rings the rig's two-mass mode) the
+    torsions differ by less than the model's two viscous terms and the rig's load inertia
+    allow at the faster rate, ((c + k tau) |dx/dt|max + J |d2x/dt2|max) / K1 (flexspline
+    damping c, the slider's k tau, load J; +10 % for the rig's two-mass ringing on top of
+    the 1 ms samples' largest rate), which is 3 % of the loop's width."""
     joint = 4
     TN, K1, _, _ = GEAR[joint]
     arm = _rig(robot, variant, joint, 0.05, transmission_error=False)
@@ -171,10 +188,16 @@ def test_loops_close_and_do_not_depend_on_the_rate(robot, variant):
     np.testing.assert_allclose(x1[shifted], x1[late], rtol=0, atol=1e-3 * el.play_width)
     np.testing.assert_allclose(z1[shifted], z1[late], rtol=0, atol=1e-3 * el.play_width)
     T10, x10, *_ = _loop(arm, 10.0)
-    tol = 1.1 * (c + el.stiffness * tau) * np.abs(ds1).max() / K1
+    # the rig's load (0.05 kg m^2) takes J d2x/dt2 of the applied torque too: at most
+    # J TN (2 pi / period)^2 / K1 on the faster loop
+    inertial = 0.05 * TN * (2 * np.pi / 1.0) ** 2 / K1
+    tol = 1.1 * ((c + el.stiffness * tau) * np.abs(ds1).max() + inertial) / K1
     assert tol < 0.03 * 2 * el.slip_torque / K1
+    levels = np.linspace(-0.8, 0.8, 17) * TN
+    levels = levels[_off_breaks(arm, levels, 0.1 * TN)]
+    assert levels.size >= 10
     for lo, hi in ((q, 3 * q), (3 * q, 5 * q)):
-        for lv in np.linspace(-0.8, 0.8, 17) * TN:
+        for lv in levels:
             a = _at(T1, x1, lv, slice(lo, hi), 0.05 * TN)[0]
             b = _at(T10, x10, lv, slice(10 * lo, 10 * hi), 0.05 * TN)[0]
             assert abs(a - b) < tol, (lv, a, b, tol)

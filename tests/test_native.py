@@ -50,12 +50,15 @@ EFFECTS = {"full": {}, "no hysteresis": {"hysteresis": False},
            "seed curve only": {"hysteresis": False, "transmission_error": False}}
 
 
-@pytest.mark.parametrize("spring", ["native", "callback"])
-@pytest.mark.parametrize("effects", list(EFFECTS))
+#: every effect combination with each spring mode that needs a callback (the seed curve in
+#: the native mode is MuJoCo's own: no callback)
+CASES = [(e, sp) for e in EFFECTS for sp in ("native", "callback")
+         if sp == "callback" or e != "seed curve only"]
+
+
+@pytest.mark.parametrize("effects, spring", CASES)
 def test_compiled_passive_forces_equal_the_python_ones(lib, robot, spring, effects, monkeypatch):
     rb = _robot(robot, **EFFECTS[effects])
-    if not (rb.effects.hysteresis or rb.effects.transmission_error) and spring == "native":
-        pytest.skip("no callback: the curve is MuJoCo's own")
     py = _arm(rb, spring, "python", monkeypatch)
     cc = _arm(rb, spring, "native", monkeypatch)
     assert py.native is None and cc.native is lib

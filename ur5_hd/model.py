@@ -48,9 +48,10 @@ Flexspline effects beyond the seed (``robot.fidelity: full``, each switchable in
   forces come from :class:`ur5_hd.arm.Arm`'s passive-force callback: the element torque
   h = k (x - z) on the torsion and the dead zone h - F sat(h / F) on the slider. The hinge
   carries the overdamped pair armature k tau^2/8, damping k tau
-  (``physics.hysteresis_slip_timeconst`` tau): while |h| < F its force is zero and its
-  speed dies out by tau / (tau + 8 dt) per step (exact stick, no creep); sliding, it
-  follows with the lag tau (torque k tau dz/dt) and stays stable at the Euler step. (A
+  (tau = ``physics.hysteresis_slip_steps`` x timestep, one step by default): while
+  |h| < F its force is zero and its speed dies out by tau / (tau + 8 dt) per step (exact
+  stick, no creep); sliding, it follows with the lag tau (torque k tau dz/dt) and stays
+  stable at the Euler step. (A
   native frictionloss + tendon realisation of the same element costs 0.3 bare steps more
   than this callback term: the constraint solver with six more friction rows.)
 * transmission error: not in the MJCF either (a periodic function of the motor angle has no
@@ -117,9 +118,14 @@ def _new_spec(robot: RobotConfig, name: str, *, gravity) -> mujoco.MjSpec:
     spec.option.timestep = ph.timestep
     spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{ph.integrator.upper()}")
     spec.option.gravity = list(gravity)
+    spec.option.solver = getattr(mujoco.mjtSolver, f"mjSOL_{ph.solver.upper()}")
     spec.option.noslip_iterations = ph.noslip_iterations
     # No contacts: the arm moves in free space (the report's Simscape model has none).
     spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    # The arm is one kinematic tree: all its friction rows couple through the mass matrix,
+    # one constraint island, so island discovery only costs (a tenth of a step here; the
+    # seed gear's fixture run is bit for bit the same without it).
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_ISLAND
     spec.default.geom.contype = 0
     spec.default.geom.conaffinity = 0
     spec.default.geom.density = 0

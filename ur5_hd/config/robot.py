@@ -186,14 +186,17 @@ class JointLimits:
 
 
 Integrator = Literal["Euler", "implicitfast", "implicit", "RK4", "discrete"]
+#: MuJoCo's constraint solvers (here they solve the frictionloss rows of the gears)
+Solver = Literal["Newton", "PGS", "CG"]
 
 
 @section
 class Physics:
-    """Simulation physics. ``timestep`` [s] / ``integrator`` converge the stiffest mode
-    (``simulation.accuracy: converged``); ``fast_timestep`` [s] / ``fast_integrator`` are the
-    cheapest setting whose tracking converges (``accuracy: fast``; null: the converged one).
-    Both were chosen by scripts/timestep_study.py."""
+    """Simulation physics. ``timestep`` [s] / ``integrator`` / ``solver`` converge the
+    stiffest mode (``simulation.accuracy: converged``); ``fast_timestep`` [s] /
+    ``fast_integrator`` / ``fast_solver`` are the cheapest setting whose tracking converges
+    (``accuracy: fast``; null: the converged one). Both were chosen by
+    scripts/timestep_study.py."""
 
     gravity: Annotated[Vec3, Unit("m/s^2")]
     timestep: Annotated[float, Unit("s")]
@@ -201,20 +204,30 @@ class Physics:
     friction_solref_timeconst: Annotated[float, Unit("s")]
     friction_solimp_impedance: Annotated[float, Unit("1")]
     rotor_placeholder_mass: Annotated[float, Unit("kg")]
-    # The hysteresis slip element's time constant (numerical: it follows the torsion
-    # quasi-statically, see ur5_hd.model)
-    hysteresis_slip_timeconst: Annotated[float, Unit("s")]
+    # The hysteresis slip element's time constant in physics steps (numerical: it follows
+    # the torsion quasi-statically, see ur5_hd.model)
+    hysteresis_slip_steps: Annotated[float, Unit("1")]
     #: MuJoCo noslip iterations: remove the soft frictionloss constraint's creep at standstill
     noslip_iterations: int = 1
+    solver: Solver = "Newton"
     fast_timestep: Annotated[float, Unit("s")] | None = None
     fast_integrator: Integrator | None = None
+    fast_solver: Solver | None = None
     source: str = ""
 
     @property
-    def converged(self) -> tuple[float, str]:
-        """The converged (timestep [s], integrator), also of a physics made fast by
+    def hysteresis_slip_timeconst(self) -> float:
+        """The slider's time constant tau = hysteresis_slip_steps x timestep [s]: a lag of
+        the step's own length, so that the element tends to the rate-independent
+        Maxwell-slip element as the step shrinks, and every step size integrates the same
+        discrete element (:mod:`ur5_hd.model`)."""
+        return self.hysteresis_slip_steps * self.timestep
+
+    @property
+    def converged(self) -> tuple[float, str, str]:
+        """The converged (timestep [s], integrator, solver), also of a physics made fast by
         :meth:`RobotConfig.at_accuracy`."""
-        return getattr(self, "_converged", (self.timestep, self.integrator))
+        return getattr(self, "_converged", (self.timestep, self.integrator, self.solver))
 
     def __post_init__(self):
         v.positive("timestep.value", self.timestep)
@@ -235,7 +248,10 @@ class Physics:
             raise ConfigError("friction_solimp_impedance.value", self.friction_solimp_impedance,
                               "a number in (0, 1)")
         v.positive("rotor_placeholder_mass.value", self.rotor_placeholder_mass)
-        v.positive("hysteresis_slip_timeconst.value", self.hysteresis_slip_timeconst)
+        if not 1.0 <= self.hysteresis_slip_steps <= 100.0:
+            raise ConfigError("hysteresis_slip_steps.value", self.hysteresis_slip_steps,
+                              "a number of physics steps in [1, 100] (below one step the "
+                              "explicit slider overshoots)")
         if self.rotor_placeholder_mass > 1e-9:
             raise ConfigError("rotor_placeholder_mass.value", self.rotor_placeholder_mass,
                               "a numerical placeholder <= 1e-9 kg (the rotors add no mass)")
@@ -314,16 +330,20 @@ class RobotConfig:
                                for f in ActiveEffects._fields))
     def at_accuracy(self, accuracy: str) -> "RobotConfig":
         """This robot with the physics step of ``simulation.accuracy`` = ``accuracy``:
-        ``converged`` keeps ``physics.timestep``/``integrator``, ``fast`` takes
-        ``physics.fast_timestep``/``fast_integrator`` (when null: the converged ones)."""
+        ``converged`` keeps ``physics.timestep``/``integrator``/``solver``, ``fast`` takes
+        ``physics.fast_timestep``/``fast_integrator``/``fast_solver`` (when null: the
+        converged ones)."""
         ph = self.physics
         if accuracy == "converged" or ph.fast_timestep is None:
             return self
         if accuracy != "fast":
             raise ConfigError("simulation.accuracy", accuracy, "'converged' or 'fast'")
-        if (ph.fast_timestep, ph.fast_integrator) == (ph.timestep, ph.integrator):
+        solver = ph.fast_solver or ph.solver
+        if (ph.fast_timestep, ph.fast_integrator, solver) == (ph.timestep, ph.integrator,
+                                                               ph.solver):
             return self
-        fast = dataclasses.replace(ph, timestep=ph.fast_timestep, integrator=ph.fast_integrator)
+        fast = dataclasses.replace(ph, timestep=ph.fast_timestep, integrator=ph.fast_integrator,
+                                   solver=solver)
         # remembered outside the fields (not in YAML, digests or comparisons): the coupled
         # check linearises the converged step (:meth:`converged_physics`)
         object.__setattr__(fast, "_converged", ph.converged)
@@ -333,11 +353,11 @@ class RobotConfig:
         """This robot with its converged physics step (itself unless made fast by
         :meth:`at_accuracy`): what the coupled stability check linearises."""
         ph = self.physics
-        dt, integ = ph.converged
-        if (dt, integ) == (ph.timestep, ph.integrator):
+        dt, integ, solver = ph.converged
+        if (dt, integ, solver) == (ph.timestep, ph.integrator, ph.solver):
             return self
-        return dataclasses.replace(self, physics=dataclasses.replace(ph, timestep=dt,
-                                                                     integrator=integ))
+        return dataclasses.replace(self, physics=dataclasses.replace(
+            ph, timestep=dt, integrator=integ, solver=solver))
 
     def gear(self, joint: int) -> GearSize:
         """Gear data of joint ``joint`` (0-based)."""
