@@ -185,10 +185,13 @@ def rms_change(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 # ---- the accuracy study (simulation.accuracy: fast) ----------------------------------------
 
-#: (integrator, step [s]) candidates for ``accuracy: fast``, each a divisor of the 1 ms period
-FAST_CANDIDATES = (("Euler", 1e-4), ("Euler", 2e-4), ("Euler", 2.5e-4), ("RK4", 2.5e-4),
-                   ("RK4", 1e-3 / 3), ("discrete", 2.5e-4), ("discrete", 5e-4),
-                   ("discrete", 1e-3))
+#: (integrator, step [s], constraint solver) candidates for ``accuracy: fast``, each step a
+#: divisor of the 1 ms period; the solver only solves the gears' frictionloss rows
+FAST_CANDIDATES = (("Euler", 1e-4, "Newton"), ("Euler", 1e-3 / 6, "PGS"),
+                   ("Euler", 2e-4, "Newton"), ("Euler", 2e-4, "PGS"), ("Euler", 2.5e-4, "Newton"),
+                   ("Euler", 2.5e-4, "PGS"), ("RK4", 2.5e-4, "Newton"), ("RK4", 1e-3 / 3, "Newton"),
+                   ("discrete", 2.5e-4, "Newton"), ("discrete", 5e-4, "Newton"),
+                   ("discrete", 1e-3, "Newton"))
 _K = [f"robot.gears.{g}.{k}" for g in ("HFUS-20", "HFUS-14") for k in ("K1", "K2", "K3")]
 
 
@@ -209,20 +212,42 @@ def accuracy_cases() -> dict[str, list[str]]:
 
 
 SCHEMES = ("report", "inverse_dynamics")
+#: the converged physics, the reference of every candidate
+REF = (None, None, None)
 _POSITION = ("ss_pos_max_mm", "ss_pos_rms_mm", "pos_max_mm", "pos_rms_mm")
 _ANGLES = ("ss_ori_max_mrad", "ori_max_mrad") + tuple(f"ss_joint_rms_mrad_{j}" for j in range(1, 7))
 _PHYSICS = tuple(f"tau_spring_peak_Nm_{j}" for j in range(1, 7)) + (
     "motor_speed_peak_rad_s", "pole_max_controlled")
 
 
-def _physics_items(integrator, dt):
+def _physics_items(integrator, dt, solver=None):
     # stability_check warn: the study compares the integration, also where the gate (the
     # same for every candidate: it linearises the converged step) would refuse the design
     warn = ["control.stability_check=warn"]
     if integrator is None:
         return warn + ["simulation.accuracy=converged"]
     return warn + ["simulation.accuracy=fast", f"robot.physics.fast_timestep={dt!r}",
-                   f"robot.physics.fast_integrator={integrator}"]
+                   f"robot.physics.fast_integrator={integrator}",
+                   f"robot.physics.fast_solver={solver}"]
+
+
+def _label(c) -> str:
+    """``Euler:200:PGS`` -- how --candidates names a candidate."""
+    return f"{c[0]}:{c[1] * 1e6:g}:{c[2]}"
+
+
+def _chosen(only) -> list:
+    """The candidates named by --candidates (``INTEGRATOR:US`` or ``INTEGRATOR:US:SOLVER``;
+    without a solver: every solver of that step)."""
+    if not only:
+        return list(FAST_CANDIDATES)
+    out = []
+    for c in FAST_CANDIDATES:
+        names = {_label(c), f"{c[0]}:{round(c[1] * 1e6)}:{c[2]}"}
+        names |= {n.rsplit(":", 1)[0] for n in names}
+        if names & set(only):
+            out.append(c)
+    return out
 
 
 def _case_task(args):
@@ -298,12 +323,11 @@ def accuracy_study(workers: int, repeats: int, dump: str | None = None,
     from ur5_hd.sweep.run import run_row
 
     cases = {n: list(extra or []) + items for n, items in accuracy_cases().items()}
-    chosen = [c for c in FAST_CANDIDATES if not only or f"{c[0]}:{c[1] * 1e6:g}" in only
-              or f"{c[0]}:{round(c[1] * 1e6)}" in only]
-    cands = [(None, None)] + chosen
+    chosen = _chosen(only)
+    cands = [REF] + chosen
     tasks = [(c, items) for c in cands for items in cases.values()]
     if rows:                                   # the rows of an earlier --dump
-        saved = {(tuple(x["candidate"]) if x["candidate"] else (None, None), x["case"]):
+        saved = {(tuple(x["candidate"]) if x["candidate"] else REF, x["case"]):
                  x["rows"] for x in json.loads(Path(rows).read_text())}
         out = [saved[c, n] for c in cands for n in cases]
     else:
@@ -328,21 +352,21 @@ def accuracy_study(workers: int, repeats: int, dump: str | None = None,
     for c in chosen:
         cells, ok = [], True
         for n in names:
-            devs = [worst_deviation(res[c, n][i], res[(None, None), n][i], s)
+            devs = [worst_deviation(res[c, n][i], res[REF, n][i], s)
                     for i, s in enumerate(SCHEMES)]
             d = max(devs, key=lambda x: x[0])
             ok &= d[0] <= 1.0
             cells.append(f"{d[0]:6.2f} {d[1][:9]:>9}")
         wall = res[c, "default"][0]["loop_wall_s"]
         ang = max((v for n in names for k, v in deviations(
-            res[c, n][1], res[(None, None), n][1], "inverse_dynamics").items()
+            res[c, n][1], res[REF, n][1], "inverse_dynamics").items()
             if k.startswith("angles:") and res[c, n][1]["status"] == "complete"
-            and res[(None, None), n][1]["status"] == "complete"), default=float("nan"))
-        print(f"{c[0]:>12} {c[1] * 1e6:5.0f} us | " + " | ".join(cells)
+            and res[REF, n][1]["status"] == "complete"), default=float("nan"))
+        print(f"{c[0]:>8} {c[1] * 1e6:4.0f} us {c[2]:>6} | " + " | ".join(cells)
               + f" | {wall:5.2f} | {'PASS' if ok else 'fail'} | {ang:5.2f} urad")
         if ok:
             passing.append((wall, c))
-    ref = res[(None, None), "default"]
+    ref = res[REF, "default"]
     print(f"{'converged':>20} | loop wall {ref[0]['loop_wall_s']:.2f} s; report ss max "
           f"{ref[0]['ss_pos_max_mm']:.4f} mm, inverse dynamics {ref[1]['ss_pos_max_mm'] * 1e3:.3f} um")
     if not passing:
@@ -350,18 +374,18 @@ def accuracy_study(workers: int, repeats: int, dump: str | None = None,
         return
     # cost: the loop's real-time factor of the report scheme on the default scenario, the
     # passing candidates and the converged step interleaved, medians of `repeats` runs
-    rtf = {c: [] for c in [(None, None)] + [c for _, c in passing]}
+    rtf = {c: [] for c in [REF] + [c for _, c in passing]}
     for _ in range(repeats):
         for c in rtf:
             rtf[c].append(run_row(_physics_items(*c) + list(extra or []))["real_time_factor"])
     med = {c: float(np.median(v)) for c, v in rtf.items()}
-    name = lambda c: "converged" if c[0] is None else f"{c[0]} {c[1] * 1e6:.0f} us"  # noqa: E731
+    name = lambda c: "converged" if c[0] is None else f"{c[0]} {c[1] * 1e6:.0f} us {c[2]}"  # noqa: E731
     print(f"real-time factor, report scheme, default scenario, medians of {repeats} "
           "interleaved runs (load average "
           f"{' '.join(f'{x:.2f}' for x in __import__('os').getloadavg())}):")
     for c, v in rtf.items():
         print(f"  {name(c):>16}: {med[c]:6.2f} (runs {', '.join(f'{x:.1f}' for x in v)}; "
-              f"x{med[c] / med[(None, None)]:.2f} of converged)")
+              f"x{med[c] / med[REF]:.2f} of converged)")
     best = max((c for _, c in passing), key=med.get)
     print(f"cheapest passing: {name(best)}")
 
@@ -379,8 +403,8 @@ def main() -> None:
     ap.add_argument("--dump", default=None, help="--accuracy: write every row to this JSON")
     ap.add_argument("--rows", default=None,
                     help="--accuracy: tabulate the rows of an earlier --dump (no recompute)")
-    ap.add_argument("--candidates", nargs="*", default=None, metavar="INTEGRATOR:US",
-                    help="--accuracy: only these candidates, e.g. Euler:200 RK4:333")
+    ap.add_argument("--candidates", nargs="*", default=None, metavar="INTEGRATOR:US[:SOLVER]",
+                    help="--accuracy: only these candidates, e.g. Euler:200:PGS RK4:333")
     ap.add_argument("--set", dest="extra", action="append", default=[],
                     help="--accuracy: a --set item for every run, e.g. robot.fidelity=full")
     args = ap.parse_args()
