@@ -18,7 +18,9 @@ Prints the median over repeated runs of:
 * ``full_c_loop`` -- the ``full`` model through ``Arm.step(20)`` (how the closed loop steps);
 
 and the ratios to ``bare`` measured in the same run (per run, then the median). Targets:
-callback / bare < 2.0, full / bare < 2.0.
+callback / bare < 2.0, full / bare < 2.0. The callbacks are the compiled ones
+(:mod:`ur5_hd.native`) unless ``UR5_HD_CALLBACKS=python``: run it both ways to see what the
+compiled callbacks save.
 
 Run: ``python scripts/bench_model.py [--repeats 7] [--steps 4000]``
 """
