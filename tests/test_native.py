@@ -219,3 +219,37 @@ def test_the_velocity_read_ahead_is_the_positions_central_difference(robot):
     lead_err = np.abs(read - central)[:, motors]
     assert raw_err.max() > 1e-4                # the half step is visible ...
     assert np.sqrt((lead_err ** 2).mean()) < 0.2 * np.sqrt((raw_err ** 2).mean())
+
+
+def test_arms_in_two_threads_step_as_they_do_alone(lib, robot, monkeypatch):
+    """MuJoCo's callbacks are process-wide: two threads stepping two arms (a full gear and
+    one without hysteresis) take turns and each gets its own forces, bit for bit the states
+    of the same arms stepped one after the other."""
+    import threading
+
+    other = _robot(robot, hysteresis=False)
+
+    def make():
+        arms = [_arm(rb, "native", "native", monkeypatch) for rb in (robot, other)]
+        for i, arm in enumerate(arms):
+            arm.set_state(np.full(6, 0.2 * (i + 1)), np.full(6, 1e-3), dq=np.full(6, 0.3))
+            arm.set_motor_torque(np.full(6, 0.05))
+        return arms
+
+    def run(arm):
+        for _ in range(50):
+            arm.step(20)
+
+    alone = make()
+    for arm in alone:
+        run(arm)
+    together = make()
+    threads = [threading.Thread(target=run, args=(arm,)) for arm in together]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for a, b in zip(alone, together):
+        np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
+        np.testing.assert_array_equal(a.data.qvel, b.data.qvel)
+    assert mujoco.get_mjcb_passive() is None

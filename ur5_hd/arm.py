@@ -29,7 +29,9 @@ torsion ``x = s + e(q_w)`` that the native spring (``E(s)`` on ``spring{i}``) la
 rotor's share ``-(T(x) + h) N e'(q_w)`` on ``motor{i}``, and the hysteresis slider's dead
 zone ``h - F sat(h / F)`` on ``slip{i}`` (:meth:`Arm.spring_energy` is that potential). It
 reads everything from the ``mjData`` it is called with (``mjd_transitionFD``'s copies
-included), in pure-Python floats (faster than numpy on six joints).
+included). It runs compiled (:mod:`ur5_hd.native`, the same sums in C: a step never enters
+Python) when the library can be built, else in pure-Python floats (faster than numpy on
+six joints); ``UR5_HD_CALLBACKS`` chooses.
 """
 
 from __future__ import annotations
@@ -412,39 +414,43 @@ class Arm:
         (``"callback"`` mode, hysteresis or transmission error; process-wide in MuJoCo) and
         removes it afterwards. Nothing to do otherwise. ``copies``: other compiled models of
         the same layout (e.g. a modified copy linearised with ``mjd_transitionFD``) that the
-        callback serves too (with any ``mjData``)."""
+        callback serves too (with any ``mjData``). Threads of one process take turns:
+        the callbacks are process-wide."""
         if not self._needs_callback or (self._callback_installed and not copies):
             yield self
             return
-        previous = mujoco.get_mjcb_passive()  # another arm's callback: chain, then restore
-        lib = self.native
-        was_installed = self._callback_installed
-        if lib is not None and (previous is None or previous is lib.passive):
-            # the compiled callback serves every registered model (other arms' included)
-            models = (self.model, *copies)
-            table = self._native_table()
-            for m in models:
-                lib.register(m, table)
-            mujoco.set_mjcb_passive(lib.passive)
+        # MuJoCo's callbacks are process-wide: arms in other threads wait (re-entrant for
+        # nested contexts in this one)
+        with native.CALLBACK_LOCK:
+            previous = mujoco.get_mjcb_passive()  # another arm's callback: chain, then restore
+            lib = self.native
+            was_installed = self._callback_installed
+            if lib is not None and (previous is None or previous is lib.passive):
+                # the compiled callback serves every registered model (other arms' included)
+                models = (self.model, *copies)
+                table = self._native_table()
+                for m in models:
+                    lib.register(m, table)
+                mujoco.set_mjcb_passive(lib.passive)
+                self._callback_installed = True
+                try:
+                    yield self
+                finally:
+                    mujoco.set_mjcb_passive(previous)
+                    for m in models:
+                        lib.unregister(m)
+                    self._callback_installed = was_installed
+                return
+            owner = native.owner_of(previous)   # the compiled callback, from Python
+            chained = owner.call_passive if owner is not None else previous
+            cb = self._make_passive(copies, chained)
+            mujoco.set_mjcb_passive(cb)
             self._callback_installed = True
             try:
                 yield self
             finally:
                 mujoco.set_mjcb_passive(previous)
-                for m in models:
-                    lib.unregister(m)
                 self._callback_installed = was_installed
-            return
-        owner = native.owner_of(previous)   # the compiled callback, from Python
-        chained = owner.call_passive if owner is not None else previous
-        cb = self._make_passive(copies, chained)
-        mujoco.set_mjcb_passive(cb)
-        self._callback_installed = True
-        try:
-            yield self
-        finally:
-            mujoco.set_mjcb_passive(previous)
-            self._callback_installed = was_installed
 
     def step(self, nstep: int = 1) -> None:
         """Advance ``nstep`` physics steps [timestep each] with the exact spring curve and

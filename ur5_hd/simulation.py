@@ -6,7 +6,10 @@ the torques held (zero-order hold). :func:`simulate` runs a
 :class:`~ur5_hd.control.design.Design` from the reference's start state
 (:func:`initial_state`) and returns the results.npz arrays (:func:`results_from`); the loop
 stops at the first sign of divergence (:func:`closed_loop`) and keeps the finite samples
-before it. The run folder around it is :mod:`ur5_hd.pipeline`.
+before it. With the compiled callbacks (:mod:`ur5_hd.native`) the report's state feedback
+runs as MuJoCo's control callback in C, ten periods per ``mj_step`` call; with encoders,
+an estimator or delay the loop stays in Python. The run folder around it is
+:mod:`ur5_hd.pipeline`.
 """
 
 from __future__ import annotations
@@ -164,9 +167,10 @@ def _closed_loop_native(arm: Arm, lib, controller: Controller, nsub: int,
     failure = None
     every = max(1, n // 200)
     period = nsub * m.opt.timestep
+    z = np.empty(nq + m.nv)
+    native.CALLBACK_LOCK.acquire()
     keep = lib.control_begin(m, d, offset, Kc, act, Z, U, d.time, period, lead)
     previous = mujoco.get_mjcb_control()
-    z = np.empty(nq + m.nv)
     t0 = time.perf_counter()
     mujoco.set_mjcb_control(lib.control)
     try:
@@ -195,6 +199,7 @@ def _closed_loop_native(arm: Arm, lib, controller: Controller, nsub: int,
         done_c = lib.control_periods()
         lib.control_end()
         del keep
+        native.CALLBACK_LOCK.release()
     wall = time.perf_counter() - t0
     if failure is None and done_c != n:
         raise SimulationError(f"the compiled controller commanded {done_c} of {n} periods "

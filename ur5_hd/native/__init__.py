@@ -31,6 +31,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 from pathlib import Path
 
 import mujoco
@@ -45,6 +46,10 @@ N_PARAM, MAX_JOINTS = 18, 6
 #: the library's interface version (hd_abi: version, table width, joints)
 ABI = 2 * 10000 + N_PARAM * 100 + MAX_JOINTS
 _SOURCE = Path(__file__).with_name("hd_callbacks.c")
+
+#: held while a process-wide MuJoCo callback of ur5_hd is installed (Arm.stepping, the
+#: compiled closed loop): two threads of one process cannot step arms at once
+CALLBACK_LOCK = threading.RLock()
 
 _VOID_CB = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
 _DP = ctypes.POINTER(ctypes.c_double)
@@ -146,7 +151,7 @@ def choice() -> str:
     """``UR5_HD_CALLBACKS`` (default ``auto``), checked."""
     value = os.environ.get("UR5_HD_CALLBACKS", "auto").strip().lower() or "auto"
     if value not in CHOICES:
-        raise ConfigError("UR5_HD_CALLBACKS", value, " | ".join(CHOICES))
+        raise ConfigError("UR5_HD_CALLBACKS", value, " | ".join(CHOICES), "from the environment")
     return value
 
 
