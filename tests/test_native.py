@@ -72,6 +72,29 @@ def test_compiled_passive_forces_equal_the_python_ones(lib, robot, spring, effec
         assert np.abs(py.data.qfrc_passive).max() > 1.0
 
 
+@pytest.mark.parametrize("hysteresis", [True, False])
+def test_an_eccentricity_only_transmission_error_is_the_same_in_both(lib, robot, monkeypatch,
+                                                                     hysteresis):
+    """A transmission error with no twice-per-turn term (input2 = 0, only the eccentricity
+    output1 sin(q_w / N)) is still a transmission error: both callbacks move the spring
+    onto x = s + e and load the rotor, bit for bit alike, and the rotor term is there."""
+    gears = {name: dataclasses.replace(g, transmission_error_input2=0.0)
+             for name, g in robot.gears.items()}
+    rb = _robot(dataclasses.replace(robot, gears=gears), hysteresis=hysteresis)
+    py = _arm(rb, "native", "python", monkeypatch)
+    cc = _arm(rb, "native", "native", monkeypatch)
+    off = _arm(_robot(rb, transmission_error=False), "native", "python", monkeypatch)
+    rng = np.random.default_rng(3)
+    for trial in range(10):
+        state = _random_state(py, rng, 1.0)
+        for arm in (py, cc, off):
+            arm.set_state(*state[:2], dq=state[2], dq_w=state[3], slip=state[4])
+        assert np.array_equal(py.data.qfrc_passive, cc.data.qfrc_passive), trial
+        # the rotor's share -(T(x) + h) de/dtheta of the eccentricity term is there
+        rotor = py.data.qfrc_passive[py.motor_dof] - off.data.qfrc_passive[off.motor_dof]
+        assert np.abs(rotor).min() > 0.0, trial
+
+
 def test_nested_and_chained_callbacks_serve_every_model(lib, robot, monkeypatch):
     """An arm stepping inside another arm's context gets its own forces, compiled in
     compiled and Python chained to compiled; a copy of the model passed to ``stepping``
@@ -166,7 +189,7 @@ def test_missing_compiler_is_a_clear_error_or_a_note(monkeypatch, tmp_path, caps
     callbacks with one note."""
     monkeypatch.setenv("UR5_HD_CACHE", str(tmp_path))
     monkeypatch.setenv("CC", "no-such-cc")
-    native._load.cache_clear()
+    native._forget()
     monkeypatch.setattr(native, "_noted", False)
     try:
         monkeypatch.setenv("UR5_HD_CALLBACKS", "native")
@@ -177,7 +200,7 @@ def test_missing_compiler_is_a_clear_error_or_a_note(monkeypatch, tmp_path, caps
         err = capsys.readouterr().err
         assert err.count("note: Python callbacks") == 1 and "no-such-cc" in err
     finally:
-        native._load.cache_clear()
+        native._forget()
 
 
 def test_the_velocity_read_ahead_is_the_positions_central_difference(robot):
@@ -253,3 +276,40 @@ def test_arms_in_two_threads_step_as_they_do_alone(lib, robot, monkeypatch):
         np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
         np.testing.assert_array_equal(a.data.qvel, b.data.qvel)
     assert mujoco.get_mjcb_passive() is None
+
+
+def test_the_compiled_loop_leaves_nothing_behind_when_interrupted(lib, robot, monkeypatch):
+    """Ctrl-C inside the compiled loop (here: from the progress bar) restores MuJoCo's
+    callbacks and frees the lock for other threads; an empty loop is an empty result."""
+    import threading
+
+    from ur5_hd.simulation import closed_loop
+
+    arm = _arm(robot, "native", "native", monkeypatch)
+    traj, ff, ctl = _pd_controller(arm, 600)
+    arm.set_state(traj.q[0], dq=traj.dq[0])
+    nsub = int(round(1e-3 / arm.model.opt.timestep))
+    empty = closed_loop(arm, ctl, nsub, 10.0, n=0)
+    assert empty.n == 0 and empty.z.shape == (0, arm.model.nq + arm.model.nv)
+
+    class Interrupting:
+        def update(self, k):
+            if k >= 200:
+                raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        closed_loop(arm, ctl, nsub, 10.0, Interrupting())
+    assert mujoco.get_mjcb_control() is None and mujoco.get_mjcb_passive() is None
+    free = []
+
+    def take():
+        got = native.CALLBACK_LOCK.acquire(timeout=5)
+        free.append(got)
+        if got:
+            native.CALLBACK_LOCK.release()
+
+    t = threading.Thread(target=take)
+    t.start()
+    t.join()
+    assert free == [True]
+    assert lib._count == {}

@@ -364,7 +364,7 @@ class Arm:
                 for iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, k1, p1, torque, native, k, F, a2, a1, n2, a2n2 \
                         in tables:
                     s = q[iq_s]
-                    if a2n2 == 0.0:  # no transmission error: x = s
+                    if a2n2 == 0.0 and a1 == 0.0:  # no transmission error: x = s
                         x = s
                         tx = 0.0 if native else torque(s)
                         dt = tx
@@ -427,17 +427,18 @@ class Arm:
             was_installed = self._callback_installed
             if lib is not None and (previous is None or previous is lib.passive):
                 # the compiled callback serves every registered model (other arms' included)
-                models = (self.model, *copies)
                 table = self._native_table()
-                for m in models:
-                    lib.register(m, table)
-                mujoco.set_mjcb_passive(lib.passive)
-                self._callback_installed = True
+                registered = []
                 try:
+                    for m in (self.model, *copies):
+                        lib.register(m, table)
+                        registered.append(m)
+                    mujoco.set_mjcb_passive(lib.passive)
+                    self._callback_installed = True
                     yield self
                 finally:
                     mujoco.set_mjcb_passive(previous)
-                    for m in models:
+                    for m in registered:
                         lib.unregister(m)
                     self._callback_installed = was_installed
                 return

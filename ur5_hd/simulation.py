@@ -168,42 +168,49 @@ def _closed_loop_native(arm: Arm, lib, controller: Controller, nsub: int,
     every = max(1, n // 200)
     period = nsub * m.opt.timestep
     z = np.empty(nq + m.nv)
-    native.CALLBACK_LOCK.acquire()
-    keep = lib.control_begin(m, d, offset, Kc, act, Z, U, d.time, period, lead)
-    previous = mujoco.get_mjcb_control()
-    t0 = time.perf_counter()
-    mujoco.set_mjcb_control(lib.control)
-    try:
-        with arm.stepping():
-            k = 0
-            while k < n:
-                z[:nq] = d.qpos
-                z[nq:] = d.qvel
-                if lead and k:
-                    z[nq:] += lead * d.qacc
-                u = offset[k] - Kc @ z
-                e = np.abs(z[mq] - z[sq] - q_des[k])
-                us = float(u.sum())
-                if not (-1e12 < us < 1e12) or not (e.max() < divergence_error) \
-                        or any(w.number for w in warn):
-                    Z[k], U[k] = z, u
-                    failure = _failure(k, controller.ff.t[k], e, u, warn, divergence_error)
-                    break
-                chunk = min(10, n - k)
-                mujoco.mj_step(m, d, nsub * chunk)
-                if progress is not None and (k // every) != ((k + chunk) // every):
-                    progress.update(k + chunk)
-                k += chunk
-    finally:
-        mujoco.set_mjcb_control(previous)
-        done_c = lib.control_periods()
-        lib.control_end()
-        del keep
-        native.CALLBACK_LOCK.release()
+    if n == 0:
+        return LoopResult(Z[:0], U[:0], 0, 0.0, None, None)
+    with native.CALLBACK_LOCK:
+        previous = mujoco.get_mjcb_control()
+        keep = None
+        t0 = time.perf_counter()
+        try:
+            keep = lib.control_begin(m, d, offset, Kc, act, Z, U, d.time, period, lead)
+            mujoco.set_mjcb_control(lib.control)
+            with arm.stepping():
+                k = 0
+                while k < n:
+                    z[:nq] = d.qpos
+                    z[nq:] = d.qvel
+                    if lead and k:
+                        z[nq:] += lead * d.qacc
+                    u = offset[k] - Kc @ z
+                    e = np.abs(z[mq] - z[sq] - q_des[k])
+                    us = float(u.sum())
+                    if not (-1e12 < us < 1e12) or not (e.max() < divergence_error) \
+                            or any(w.number for w in warn):
+                        Z[k], U[k] = z, u
+                        failure = _failure(k, controller.ff.t[k], e, u, warn, divergence_error)
+                        break
+                    chunk = min(10, n - k)
+                    mujoco.mj_step(m, d, nsub * chunk)
+                    if progress is not None and (k // every) != ((k + chunk) // every):
+                        progress.update(k + chunk)
+                    k += chunk
+        finally:
+            mujoco.set_mjcb_control(previous)
+            done_c = lib.control_periods() if keep is not None else 0
+            lib.control_end()
+            del keep
     wall = time.perf_counter() - t0
     if failure is None and done_c != n:
-        raise SimulationError(f"the compiled controller commanded {done_c} of {n} periods "
-                              "(the physics time did not advance by the control period)")
+        if any(w.number for w in warn):   # MuJoCo reset the data in the last periods
+            e = np.abs(d.qpos[mq] - d.qpos[sq] - q_des[done_c - 1 if done_c else 0])
+            failure = _failure(max(done_c, 10), controller.ff.t[max(done_c - 1, 0)], e,
+                               U[max(done_c - 1, 0)], warn, divergence_error)
+        else:
+            raise SimulationError(f"the compiled controller commanded {done_c} of {n} periods "
+                                  "(the physics time did not advance by the control period)")
     done = n if failure is None else failure[3]
     return LoopResult(Z[:done], U[:done], done, wall, failure and failure[:3], None)
 

@@ -23,7 +23,6 @@ reason) or ``python``. Both give the same physics; the tests hold them to round-
 from __future__ import annotations
 
 import ctypes
-import functools
 import hashlib
 import os
 import platform
@@ -44,7 +43,7 @@ CHOICES = ("auto", "native", "python")
 #: per-joint table width of ``hd_register`` (see hd_callbacks.c) and the joints it holds
 N_PARAM, MAX_JOINTS = 18, 6
 #: the library's interface version (hd_abi: version, table width, joints)
-ABI = 2 * 10000 + N_PARAM * 100 + MAX_JOINTS
+ABI = 3 * 10000 + N_PARAM * 100 + MAX_JOINTS
 _SOURCE = Path(__file__).with_name("hd_callbacks.c")
 
 #: held while a process-wide MuJoCo callback of ur5_hd is installed (Arm.stepping, the
@@ -91,7 +90,10 @@ class NativeCallbacks:
         if t.ndim != 2 or t.shape[1] != N_PARAM or not 1 <= t.shape[0] <= MAX_JOINTS:
             raise ValueError(f"native passive table of shape {t.shape}: expected (1..{MAX_JOINTS}, "
                              f"{N_PARAM})")
-        if self._lib.hd_register(model._address, t.shape[0], t.ctypes.data_as(_DP)) != 0:
+        rc = self._lib.hd_register(model._address, t.shape[0], t.ctypes.data_as(_DP))
+        if rc == -3:
+            raise ValueError("native passive table: an address outside the model's qpos / dofs")
+        if rc != 0:
             raise SimulationError("too many models registered with the native passive-force "
                                   "callback at once (64)")
         self._count[model._address] = self._count.get(model._address, 0) + 1
@@ -184,7 +186,7 @@ def _build() -> Path:
     out = _target_dir() / f"hd_callbacks-{tag}{ext}"
     if out.is_file():
         return out
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.{threading.get_ident()}.tmp")
     cmd = [cc, "-O2", "-fPIC", "-shared", "-std=c99", f"-I{include}", str(_SOURCE),
            "-o", str(tmp), "-lm"]
     try:
@@ -199,12 +201,28 @@ def _build() -> Path:
     return out
 
 
-@functools.lru_cache(maxsize=1)
+_BUILD_LOCK = threading.Lock()
+_loaded: tuple[NativeCallbacks | None, str] | None = None
+
+
 def _load() -> tuple[NativeCallbacks | None, str]:
-    try:
-        return NativeCallbacks(_build()), ""
-    except OSError as exc:
-        return None, str(exc)
+    """(the library, "") or (None, why it cannot be built), once per process: threads wait
+    for the first build, and every caller gets the same library object."""
+    global _loaded
+    with _BUILD_LOCK:
+        if _loaded is None:
+            try:
+                _loaded = (NativeCallbacks(_build()), "")
+            except OSError as exc:
+                _loaded = (None, str(exc))
+        return _loaded
+
+
+def _forget() -> None:
+    """Forget the loaded library (tests: build again under another environment)."""
+    global _loaded
+    with _BUILD_LOCK:
+        _loaded = None
 
 
 _noted = False
@@ -212,9 +230,9 @@ _noted = False
 
 def owner_of(callback) -> NativeCallbacks | None:
     """The loaded library whose passive callback ``callback`` is (None otherwise)."""
-    if callback is None or _load.cache_info().currsize == 0:
+    if callback is None or _loaded is None:
         return None
-    lib = _load()[0]
+    lib = _loaded[0]
     return lib if lib is not None and callback is lib.passive else None
 
 

@@ -24,7 +24,7 @@
 #define HD_MAX_JOINTS 6
 /* per joint, as doubles: iq_t iq_s iq_z iv_t iv_s iv_z native k1 dk2 p1 dk3 p2 k F a2 a1 n2 a2n2 */
 #define HD_NPARAM 18
-#define HD_ABI_VERSION 2
+#define HD_ABI_VERSION 3
 
 typedef struct {
   int iq_t, iq_s, iq_z, iv_t, iv_s, iv_z; /* qpos / dof addresses of theta, s, z (z: -1) */
@@ -55,6 +55,13 @@ static hd_entry* find(const mjModel* m) {
 /* Register (or replace) the tables of model m: n joints of HD_NPARAM doubles each. */
 int hd_register(const mjModel* m, int n, const double* p) {
   if (n < 1 || n > HD_MAX_JOINTS) return -2;
+  for (int i = 0; i < n; i++) { /* every address inside this model's qpos / dofs */
+    const double* r = p + i * HD_NPARAM;
+    for (int a = 0; a < 6; a++) {
+      int lim = a < 3 ? m->nq : m->nv, v = (int)r[a];
+      if (v >= lim || v < ((a == 2 || a == 5) ? -1 : 0)) return -3;
+    }
+  }
   hd_entry* e = find(m);
   if (!e) {
     if (n_registry == HD_MAX_MODELS) return -1;
@@ -71,7 +78,9 @@ int hd_register(const mjModel* m, int n, const double* p) {
     j->k1 = p[7]; j->dk2 = p[8]; j->p1 = p[9]; j->dk3 = p[10]; j->p2 = p[11];
     j->k = p[12]; j->F = p[13];
     j->a2 = p[14]; j->a1 = p[15]; j->n2 = p[16]; j->a2n2 = p[17];
-    if (!(j->native && j->iv_z >= 0 && j->a2n2 != 0.0)) e->all_k1 = 0;
+    /* the configuration of Arm._make_passive's branch-free loop: native curve, slider and
+       transmission error */
+    if (!(j->native && j->iv_z >= 0 && (j->a2n2 != 0.0 || j->a1 != 0.0))) e->all_k1 = 0;
   }
   return 0;
 }
@@ -131,7 +140,7 @@ void hd_passive(const mjModel* m, mjData* d) {
   for (int i = 0; i < e->n; i++) {
     const hd_joint* j = &e->j[i];
     double s = q[j->iq_s], x, tx, dt, de;
-    if (j->a2n2 == 0.0) {
+    if (j->a2n2 == 0.0 && j->a1 == 0.0) { /* no transmission error: x = s */
       x = s;
       tx = j->native ? 0.0 : curve(j, s);
       dt = tx;
@@ -178,6 +187,8 @@ int hd_control_begin(const mjModel* m, const mjData* d, int n, int nu, const int
                      const double* offset, const double* Kc, double* Z, double* U,
                      double t0, double period, double lead) {
   if (n < 1 || nu < 1) return -1;
+  for (int i = 0; i < nu; i++)
+    if (act[i] < 0 || act[i] >= m->nu) return -2;
   ctl.m = m; ctl.d = d; ctl.n = n; ctl.k = 0; ctl.nu = nu; ctl.nz = m->nq + m->nv;
   ctl.act = act; ctl.offset = offset; ctl.Kc = Kc; ctl.Z = Z; ctl.U = U;
   ctl.t0 = t0; ctl.period = period; ctl.half_step = 0.5 * m->opt.timestep; ctl.lead = lead;
