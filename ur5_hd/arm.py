@@ -129,6 +129,7 @@ class Arm:
         self._cb_joints = self._callback_tables()
         #: the compiled twin of the passive callback (:mod:`ur5_hd.native`; None: Python)
         self.native = native.library() if self._needs_callback else None
+        self._native_rows = self._native_table() if self.native is not None else None
         #: the passive-force callback body, ``_passive(m, d)`` (see :meth:`_make_passive`)
         self._passive = self._make_passive()
         self._callback_installed = False
@@ -427,11 +428,10 @@ class Arm:
             was_installed = self._callback_installed
             if lib is not None and (previous is None or previous is lib.passive):
                 # the compiled callback serves every registered model (other arms' included)
-                table = self._native_table()
                 registered = []
                 try:
                     for m in (self.model, *copies):
-                        lib.register(m, table)
+                        lib.register(m, self._native_rows)
                         registered.append(m)
                     mujoco.set_mjcb_passive(lib.passive)
                     self._callback_installed = True

@@ -114,11 +114,21 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
     Kz = np.empty(N_JOINTS)
     ahead = np.empty(m.nv)
     mj_step, matmul, subtract = mujoco.mj_step, np.matmul, np.subtract
+
+    def check(k, z, u):
+        """None, or the failure of period k: a non-finite or huge command ``u``, a joint
+        error of the state ``z`` above ``divergence_error``, a MuJoCo warning."""
+        e = np.abs(z[mq] - z[sq] - q_des[k])
+        us = float(u.sum())
+        if -1e12 < us < 1e12 and e.max() < divergence_error and not any(w.number for w in warn):
+            return None
+        return _failure(k, controller.ff.t[k], e, u, warn, divergence_error)
+
     lib = None if digital or m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4 \
         else native.library()
     if lib is not None:
         return _closed_loop_native(arm, lib, controller, nsub, divergence_error, progress, n,
-                                   Z, U, ctrl_slice, lead)
+                                   every, Z, U, ctrl_slice, lead, check, warn)
     t0 = time.perf_counter()
     with arm.stepping():
         for k in range(n):
@@ -133,11 +143,8 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
             else:
                 subtract(offset[k], matmul(Kc, z, out=Kz), out=u)
             if k % 10 == 0:
-                e = np.abs(z[mq] - z[sq] - q_des[k])
-                us = float(u.sum())
-                if not (-1e12 < us < 1e12) or not (e.max() < divergence_error) \
-                        or any(w.number for w in warn):
-                    failure = _failure(k, controller.ff.t[k], e, u, warn, divergence_error)
+                failure = check(k, z, u)
+                if failure is not None:
                     break
             ctrl[ctrl_slice] = u
             mj_step(m, d, nsub)             # arm.stepping() installed a callback spring
@@ -150,22 +157,19 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
 
 
 def _closed_loop_native(arm: Arm, lib, controller: Controller, nsub: int,
-                        divergence_error: float, progress: Progress | None, n: int,
-                        Z: np.ndarray, U: np.ndarray, ctrl_slice, lead: float) -> LoopResult:
+                        divergence_error: float, progress: Progress | None, n: int, every: int,
+                        Z: np.ndarray, U: np.ndarray, ctrl_slice, lead: float, check,
+                        warn) -> LoopResult:
     """:func:`closed_loop` with the compiled control callback (:mod:`ur5_hd.native`): the
     same feedback, evaluated in C at each period's first physics step, and the physics
-    advanced ten periods per ``mj_step`` call; between calls Python checks the state for
-    divergence exactly where the Python loop does (every tenth period, before it is
+    advanced ten periods per ``mj_step`` call; between calls the loop's ``check`` looks at
+    the state exactly where the Python loop does (every tenth period, before it is
     stepped). Not for RK4, whose four stages each call the controller."""
     m, d = arm.model, arm.data
     nq = m.nq
     offset, Kc = controller.offset, controller.Kc
     act = np.arange(m.nu)[ctrl_slice] if isinstance(ctrl_slice, slice) else np.asarray(ctrl_slice)
-    q_des = controller.ff.q_des
-    mq, sq = arm.motor_qpos, arm.spring_qpos
-    warn = [d.warning[w] for w in _BAD_WARNINGS]
     failure = None
-    every = max(1, n // 200)
     period = nsub * m.opt.timestep
     z = np.empty(nq + m.nv)
     if n == 0:
@@ -185,12 +189,9 @@ def _closed_loop_native(arm: Arm, lib, controller: Controller, nsub: int,
                     if lead and k:
                         z[nq:] += lead * d.qacc
                     u = offset[k] - Kc @ z
-                    e = np.abs(z[mq] - z[sq] - q_des[k])
-                    us = float(u.sum())
-                    if not (-1e12 < us < 1e12) or not (e.max() < divergence_error) \
-                            or any(w.number for w in warn):
+                    failure = check(k, z, u)
+                    if failure is not None:
                         Z[k], U[k] = z, u
-                        failure = _failure(k, controller.ff.t[k], e, u, warn, divergence_error)
                         break
                     chunk = min(10, n - k)
                     mujoco.mj_step(m, d, nsub * chunk)
@@ -205,6 +206,7 @@ def _closed_loop_native(arm: Arm, lib, controller: Controller, nsub: int,
     wall = time.perf_counter() - t0
     if failure is None and done_c != n:
         if any(w.number for w in warn):   # MuJoCo reset the data in the last periods
+            mq, sq, q_des = arm.motor_qpos, arm.spring_qpos, controller.ff.q_des
             e = np.abs(d.qpos[mq] - d.qpos[sq] - q_des[done_c - 1 if done_c else 0])
             failure = _failure(max(done_c, 10), controller.ff.t[max(done_c - 1, 0)], e,
                                U[max(done_c - 1, 0)], warn, divergence_error)

@@ -93,8 +93,6 @@ void hd_unregister(const mjModel* m) {
     }
 }
 
-int hd_registered(void) { return n_registry; }
-
 /* T(s) [Nm]: K1 s plus the two dead-band springs (StiffnessCurve.torque_scalar). */
 static double curve(const hd_joint* j, double s) {
   double t = j->k1 * s;
