@@ -1,15 +1,24 @@
-# make test  -- create .venv, install the package with its test extra, run the tests
-# make run   -- run the default scenario (ur5-hd simulate) into runs/
+# make test   -- create .venv from the lock, install the package, run the tests
+# make run    -- run the default scenario (ur5-hd simulate) into runs/
+# make lock   -- re-resolve requirements.lock from pyproject.toml (newest releases it allows)
+# make forward-check -- the suite in a scratch environment of the newest releases pyproject.toml allows
 VENV ?= .venv
 PY := $(VENV)/bin/python
+LOCK := requirements.lock
+# the lock covers every Python the package supports, on every platform (uv's universal mode)
+# (with the build backend, so that the editable install builds offline from the lock too)
+UV_COMPILE := pip compile pyproject.toml .venv-lock/build.in --extra test --extra sweep \
+	--universal --python-version 3.10 --custom-compile-command "make lock" \
+	--quiet --output-file $(LOCK)
 
-$(VENV)/.installed: pyproject.toml
-	python3 -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
+$(VENV)/.installed: pyproject.toml $(LOCK)
+	python3 -m venv --clear $(VENV)
+	$(PY) -m pip install --quiet --no-deps -r $(LOCK)
+	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	$(PY) -m pip check
 	touch $@
 
-.PHONY: install test run
+.PHONY: install test run lock forward-check
 install: $(VENV)/.installed
 
 test: install
@@ -17,3 +26,14 @@ test: install
 
 run: install
 	$(VENV)/bin/ur5-hd simulate
+
+# uv resolves; the lock is a plain requirements file that pip installs (no uv needed to use it)
+lock:
+	python3 -m venv .venv-lock
+	.venv-lock/bin/python -m pip install --quiet 'uv>=0.5'
+	python3 -c "import tomllib; print('\\n'.join(tomllib.load(open('pyproject.toml', 'rb'))['build-system']['requires']))" > .venv-lock/build.in
+	.venv-lock/bin/uv $(UV_COMPILE) --upgrade
+	rm -rf .venv-lock
+
+forward-check:
+	bash scripts/forward_check.sh
