@@ -1,6 +1,7 @@
 # make test   -- create .venv from the lock, install the package, run the tests
 # make run    -- run the default scenario (ur5-hd simulate) into runs/
-# make lock   -- re-resolve requirements.lock from pyproject.toml (newest releases it allows)
+# make lock   -- re-resolve requirements.lock after pyproject.toml changed (keeps today's pins)
+# make upgrade -- re-resolve requirements.lock to the newest releases pyproject.toml allows
 # make forward-check -- the suite in a scratch environment of the newest releases pyproject.toml allows
 VENV ?= .venv
 PY := $(VENV)/bin/python
@@ -18,7 +19,7 @@ $(VENV)/.installed: pyproject.toml $(LOCK)
 	$(PY) -m pip check
 	touch $@
 
-.PHONY: install test run lock forward-check
+.PHONY: install test run lock upgrade forward-check
 install: $(VENV)/.installed
 
 test: install
@@ -29,10 +30,16 @@ run: install
 
 # uv resolves; the lock is a plain requirements file that pip installs (no uv needed to use it)
 lock:
+	$(MAKE) _compile UV_FLAGS=
+
+upgrade:
+	$(MAKE) _compile UV_FLAGS=--upgrade
+
+_compile:
 	python3 -m venv .venv-lock
 	.venv-lock/bin/python -m pip install --quiet 'uv>=0.5'
 	python3 -c "import tomllib; print('\\n'.join(tomllib.load(open('pyproject.toml', 'rb'))['build-system']['requires']))" > .venv-lock/build.in
-	.venv-lock/bin/uv $(UV_COMPILE) --upgrade
+	.venv-lock/bin/uv $(UV_COMPILE) $(UV_FLAGS)
 	rm -rf .venv-lock
 
 forward-check:
