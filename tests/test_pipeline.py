@@ -17,7 +17,8 @@ from ur5_hd.config import load_scenario
 from ur5_hd.identification.gravity import along_path, fit_phase
 from ur5_hd.trajectory import Phase, phase
 
-FIXTURE = Path(__file__).parent / "fixtures" / "metrics_report_default.json"
+import reference_run
+
 SHORT_IK = ["--set", "trajectory.laps=0.25"]
 SHORT_INERTIA = ["--set", "identification.measure_time=0.05",
                  "--set", "identification.measure_window=0.05"]
@@ -94,28 +95,28 @@ def default_runs(tmp_path_factory):
     the computation that wrote the fixture (the compiled controller sums in another order,
     tests/test_native.py holds it to round-off)."""
     base = tmp_path_factory.mktemp("pipeline")
-    out = {}
     mp = pytest.MonkeyPatch()
-    mp.setenv("UR5_HD_CALLBACKS", "python")
-    model = ["--set", "identification.gravity_source=model"]
-    seed = ["--set", "robot.fidelity=seed"]                   # the fixture's gear
+    for k, v in reference_run.ENV.items():
+        mp.setenv(k, v)
+    # the reference run, and the same with the default (measured) gravity
+    measured = reference_run.argv(base / "measured", [s for s in reference_run.OVERRIDES
+                                                      if "gravity_source" not in s])
     try:
-        for name, extra in (("measured", []), ("model", model)):
-            assert main(["simulate", "--no-plots", "--quiet", "--out", str(base / name)]
-                        + seed + extra) == 0
-            out[name] = json.loads((base / name / "metrics.json").read_text())
+        for name, argv in (("measured", measured), ("model", reference_run.argv(base / "model"))):
+            assert main(argv) == 0
     finally:
         mp.undo()
-    return out
+    return {name: json.loads((base / name / "metrics.json").read_text())
+            for name in ("measured", "model")}
 
 
-def test_model_gravity_reproduces_the_reference_metrics_bit_for_bit(default_runs):
-    """The restructured pipeline with MuJoCo's exact gravity is the computation that wrote
-    tests/fixtures/metrics_report_default.json: the tracking figures are equal, not close."""
-    ref = json.loads(FIXTURE.read_text())
+def test_model_gravity_reproduces_the_reference_metrics(default_runs):
+    """The pipeline with MuJoCo's exact gravity is the computation that wrote
+    tests/fixtures/metrics_report_default.json: the tracking figures are equal on the
+    fixture's engine, not close (tests/reference_run.py)."""
+    ref = json.loads(reference_run.FIXTURE.read_text())
     m = default_runs["model"]
-    for part in ("whole_run", "steady_state"):
-        assert m[part] == ref[part], part
+    reference_run.assert_reproduces(m, ref, ("whole_run", "steady_state"))
     assert m["gravity"]["source"] == "model" and not m["gravity"]["fit"]["used_by_controller"]
 
 

@@ -28,6 +28,7 @@ from typing import NamedTuple
 import numpy as np
 import yaml
 
+from ur5_hd import engine
 from ur5_hd import metrics as metrics_mod
 from ur5_hd.config import Scenario, ScenarioConfig
 from ur5_hd.control.design import (Gravity, check_length, controller_gravity,
@@ -177,6 +178,7 @@ def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False
                     "real_time_factor": sim_time / loop.wall if loop.wall > 0 else None,
                     "physics_steps_per_period": des.nsub,
                     "physics_timestep_s": config.robot.physics.timestep},
+         "engine": engine.record(),
          "controller": design_summary(des, inp.J_identified),
          "gravity": g.summary,
          **loop_metrics(config, loop)}

@@ -1,0 +1,35 @@
+"""What computed a run: the package's and its numerical dependencies' versions and the code
+that computed the gear's forces.
+
+A run's ``metrics.json`` carries this record as ``engine``. Two runs of one scenario agree
+bit for bit only on the same engine: another MuJoCo, NumPy or SciPy release, or another
+implementation of the forces, sums in another order and moves the results by round-off.
+"""
+
+from __future__ import annotations
+
+import platform
+
+import mujoco
+import numpy as np
+import scipy
+
+
+def forces() -> str:
+    """The implementation of the gear's passive forces and the state feedback that
+    :func:`ur5_hd.simulation.simulate` uses in this process: ``compiled callbacks <library>``
+    (the library's file name is a digest of its source, MuJoCo's version and the platform)
+    or ``python callbacks``."""
+    from ur5_hd import native
+
+    lib = native.library()
+    return f"compiled callbacks {lib.path.name}" if lib is not None else "python callbacks"
+
+
+def record() -> dict[str, str]:
+    """The engine of a run made in this process, for ``metrics.json``."""
+    from ur5_hd import __version__
+
+    return {"ur5_hd": __version__, "mujoco": mujoco.__version__, "numpy": np.__version__,
+            "scipy": scipy.__version__, "python": platform.python_version(),
+            "machine": platform.machine(), "forces": forces()}
