@@ -12,6 +12,9 @@ trap 'rm -rf "$scratch"' EXIT
 python3 -m venv "$scratch/venv"
 py="$scratch/venv/bin/python"
 "$py" -m pip install --quiet --upgrade pip
+# the build backend too: the lock pins it (make test builds the package without isolation)
+python3 -c "import tomllib; print('\n'.join(tomllib.load(open('pyproject.toml', 'rb'))['build-system']['requires']))" > "$scratch/build.in"
+"$py" -m pip install --quiet --upgrade -r "$scratch/build.in"
 "$py" -m pip install --quiet --upgrade --upgrade-strategy eager -e '.[test,sweep]'
 "$py" -m pip check
 echo "newest releases that differ from requirements.lock:"
