@@ -67,7 +67,7 @@ def full_runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("full")
     out = {}
     for name, sets in (("default", []), ("half", ["robot.physics.timestep=2.5e-5"])):
-        out[name] = run_folder(load_scenario(None, sets), base / name, quiet=True, plots=False)
+        out[name] = run_folder(load_scenario(None, sets), base / name, quiet=True)
     return {k: json.loads((p / "metrics.json").read_text()) for k, p in out.items()}
 
 

@@ -13,6 +13,7 @@ from ur5_hd.control import estimator as E
 from ur5_hd.control import lqr
 from ur5_hd.control.linear_model import joint_models, zoh
 from ur5_hd.harmonic_drive import drives
+from ur5_hd.pipeline import inputs
 
 
 def closed_form(s, k, N, Jm, B, J):
@@ -80,7 +81,7 @@ def rigid_result():
     # the report's gear: section 5's 4-state model is its (the full gear's hysteresis element
     # makes small vibrations see K1 + k)
     cfg = load_scenario(overrides=["robot.fidelity=seed"]).config
-    return cfg, F.analyze(cfg, quiet=True, coupled=False)
+    return cfg, F.analyze(cfg, inputs(cfg), quiet=True, coupled=False)
 
 
 def test_simulated_resonances_match_the_model(rigid_result):

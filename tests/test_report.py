@@ -129,11 +129,11 @@ def test_real_short_run_through_the_whole_pipeline(tmp_path):
 
     from ur5_hd.config import load_scenario
     from ur5_hd.outputs.video import render_run
-    from ur5_hd.pipeline import run_folder
+    from ur5_hd.commands.simulate import simulate_run
 
     sc = load_scenario(None, ["trajectory.laps=0.25", "output.figure_size_px=[300,200]",
                               "output.figure_dpi=40", "identification.hold_samples=3"])
-    out = run_folder(sc, tmp_path / "run", quiet=True, plots=True)
+    out = simulate_run(sc, tmp_path / "run", quiet=True, plots=True)
     video = render_run(out, fps=4, size=(160, 120), quiet=True)
     text = write_report(out).read_text()
     m = json.loads((out / "metrics.json").read_text())

@@ -14,6 +14,7 @@ from ur5_hd.cli import main
 from ur5_hd.config import load_scenario
 from ur5_hd.errors import OutputExistsError, SimulationError
 from ur5_hd.model import build_model
+from ur5_hd.commands.simulate import simulate_run
 from ur5_hd.pipeline import run_folder
 
 KEYS = ("t", "q", "dq", "q_des", "dq_des", "q_w", "dq_w", "q_w_des", "tau_w", "tau_ff", "tau_fb",
@@ -28,7 +29,7 @@ def runs(tmp_path_factory):
     # fidelity's pipeline is run by the short runs further down and tests/test_fidelity.py
     for name, sets in (("report", []), ("id", ["control.feedforward=inverse_dynamics"])):
         sc = load_scenario(None, sets + ["robot.fidelity=seed"])
-        out[name] = run_folder(sc, base / name, quiet=True, plots=False)
+        out[name] = run_folder(sc, base / name, quiet=True)
     return out
 
 
@@ -119,7 +120,7 @@ def default_runs(tmp_path_factory):
     """The default gear's (robot.fidelity full) report and inverse-dynamics runs: what the
     README's results table quotes."""
     base = tmp_path_factory.mktemp("default_runs")
-    return {name: run_folder(load_scenario(None, sets), base / name, quiet=True, plots=False)
+    return {name: run_folder(load_scenario(None, sets), base / name, quiet=True)
             for name, sets in (("report", []), ("id", ["control.feedforward=inverse_dynamics"]))}
 
 
@@ -148,7 +149,7 @@ def test_readme_quotes_a_fresh_run(default_runs):
 
 def test_existing_folder_needs_overwrite(runs):
     with pytest.raises(OutputExistsError):
-        run_folder(load_scenario(), runs["report"], quiet=True, plots=False)
+        run_folder(load_scenario(), runs["report"], quiet=True)
 
 
 def test_divergence_leaves_a_marked_partial_folder(tmp_path):
@@ -159,7 +160,7 @@ def test_divergence_leaves_a_marked_partial_folder(tmp_path):
                               "robot.fidelity=seed"])       # lossless: it diverges within the run
     out = tmp_path / "bad"
     with pytest.raises(SimulationError, match=r"diverged at t = .* s, joint \d"):
-        run_folder(sc, out, quiet=True, plots=False)
+        run_folder(sc, out, quiet=True)
     assert (out / "PARTIAL").is_file()
     m = _metrics(out)
     assert m["status"] == "diverged" and "timestep" in m["error"]
@@ -182,7 +183,7 @@ def test_halving_the_timestep_changes_the_error_by_less_than_half_a_percent(runs
     the steady-state workspace error (max and RMS) by less than the convergence criterion
     of scripts/timestep_study.py, 0.5 %."""
     sc = load_scenario(None, ["robot.physics.timestep=2.5e-5", "robot.fidelity=seed"])
-    half = run_folder(sc, tmp_path / "half", quiet=True, plots=False)
+    half = run_folder(sc, tmp_path / "half", quiet=True)
     a = _metrics(runs["report"])["steady_state"]["position_error_mm"]
     b = _metrics(half)["steady_state"]["position_error_mm"]
     for k in ("max", "rms"):
@@ -245,11 +246,12 @@ def test_precomputed_law_equals_the_direct_formula(robot):
 
 def test_timestep_must_divide_the_control_period():
     from ur5_hd.errors import ConfigError
-    from ur5_hd.identification.rig import steps_per_period
+    from ur5_hd.timing import steps_per_period
 
     with pytest.raises(ConfigError, match="robot.physics.timestep"):
-        steps_per_period(load_scenario(None, ["robot.physics.timestep=3.0e-5"]).config)
-    assert steps_per_period(load_scenario().config) == 20      # 1 ms / 50 us
+        steps_per_period(3.0e-5, 1e-3)
+    c = load_scenario().config
+    assert steps_per_period(c.robot.physics.timestep, c.control_period) == 20  # 1 ms / 50 us
 
 
 # ---- short runs through the whole pipeline ----------------------------------------------
@@ -338,7 +340,7 @@ def test_interrupt_while_drawing_leaves_no_folder(tmp_path, monkeypatch, capsys)
     staging folder are left. Without --quiet the controller design is printed."""
     import ur5_hd.outputs.plots as plots
 
-    def interrupted(run_dir, quiet=False, workers=None):
+    def interrupted(run_dir, quiet=False, mapper=map):
         (run_dir / "figures").mkdir()
         (run_dir / "figures" / "fig10_workspace_trajectory.png").write_bytes(b"")
         raise KeyboardInterrupt
@@ -346,7 +348,7 @@ def test_interrupt_while_drawing_leaves_no_folder(tmp_path, monkeypatch, capsys)
     monkeypatch.setattr(plots, "plot_run", interrupted)
     out = tmp_path / "run"
     with pytest.raises(KeyboardInterrupt):
-        run_folder(load_scenario(None, SHORT + ["control.check_points=2"]), out, quiet=False)
+        simulate_run(load_scenario(None, SHORT + ["control.check_points=2"]), out, quiet=False)
     assert list(tmp_path.iterdir()) == []
     assert "controller (u_fb" in capsys.readouterr().out
 
@@ -355,9 +357,9 @@ def test_output_figures_false_writes_no_figures_or_report(tmp_path, monkeypatch)
     import ur5_hd.outputs.plots as plots
 
     monkeypatch.setattr(plots, "plot_run", lambda *a, **k: pytest.fail("plot_run called"))
-    out = run_folder(load_scenario(None, SHORT + ["control.check_points=2",
-                                                  "output.figures=false"]),
-                     tmp_path / "run", quiet=True)
+    out = simulate_run(load_scenario(None, SHORT + ["control.check_points=2",
+                                                    "output.figures=false"]),
+                       tmp_path / "run", quiet=True)
     assert (out / "metrics.json").is_file()
     assert not (out / "figures").exists() and not (out / "report.md").exists()
 

@@ -5,16 +5,20 @@ Stages: the reference trajectory (:mod:`ur5_hd.ik`, cached) and the identificati
 controller design (:mod:`ur5_hd.control.design`) gives the offline feedforward and the
 per-joint LQR gains, checked on the coupled sampled plant; the closed loop
 (:mod:`ur5_hd.simulation`) runs the full nonlinear flexible model; the metrics
-(:mod:`ur5_hd.metrics`) and the outputs (:mod:`ur5_hd.outputs`) follow.
+(:mod:`ur5_hd.metrics`) follow, and the caller's ``draw(stage)`` adds the figures, report
+and video (:func:`ur5_hd.outputs.report.draw_run`) before the folder is renamed into place.
+Library functions here are plain calls: whoever owns worker processes (the commands,
+:mod:`ur5_hd.commands.parallel`) hands :func:`inputs` a ``start`` to run the gears'
+experiments in the background.
 
 Run folder DIR: ``results.npz`` (control-rate time series), ``metrics.json``,
 ``config.yaml`` (the fully resolved scenario: rerunning it reproduces the run bit for bit),
 copies of ``trajectory.npz``, ``inertia.npz``, ``inertia.csv``, ``gravity.npz``, the gears'
 ``stiffness.npz`` and ``transmission.npz``, and unless
 ``--no-plots`` or ``output.figures: false`` the ``figures/`` and ``report.md`` (plus
-``video.mp4`` with ``--video``, sized by ``output.video_*``). Everything, figures and video
-included, is written inside :func:`ur5_hd.io.staged_output_dir` and renamed into place at the
-end: an interrupted run leaves no DIR (or the old one), never one that looks complete. A
+``video.mp4`` with ``--video``, sized by ``output.video_*``) of ``draw``. Everything,
+figures and video included, is written inside :func:`ur5_hd.io.staged_output_dir` and
+renamed into place at the end: an interrupted run leaves no DIR (or the old one), never one that looks complete. A
 diverged run leaves DIR with ``metrics.json`` status ``diverged``, the finite samples before
 the divergence and a ``PARTIAL`` marker (no figures), and raises
 :class:`~ur5_hd.errors.SimulationError`.
@@ -31,12 +35,12 @@ import yaml
 from ur5_hd import engine
 from ur5_hd import metrics as metrics_mod
 from ur5_hd.config import Scenario, ScenarioConfig
-from ur5_hd.control.design import (Gravity, check_length, controller_gravity,
-                                   controller_inertias, design, design_summary)
+from ur5_hd.control.design import check_length, controller_inertias, design, design_summary
 from ur5_hd.errors import SimulationError
 from ur5_hd.io import (atomic_savez, atomic_write_json, atomic_write_text, check_output_dir,
                        staged_output_dir, timestamped)
 from ur5_hd.outputs.text import format_design, format_metrics
+from ur5_hd.identification.gravity import Gravity, controller_gravity
 from ur5_hd.progress import say
 from ur5_hd.simulation import loop_metrics, simulate
 
@@ -49,10 +53,14 @@ class Inputs(NamedTuple):
         inertia, gravity: The identification results.
         J: (6,) link inertias the controller uses [kg m^2].
         J_identified: (6,) the identified ones, per ``identification.inertia_source``.
-        gravity_used: :class:`~ur5_hd.control.design.Gravity`, tau_g along the path [Nm].
+        gravity_used: :class:`~ur5_hd.identification.gravity.Gravity`, tau_g along the
+            path [Nm].
         notes: Warnings for metrics.json.
         gears: The arrays of stiffness.npz and transmission.npz (the gears' datasheet
             experiments, :func:`gear_experiments`).
+        transmission_maps: Each joint's measured transmission error
+            (:func:`ur5_hd.identification.transmission.joint_maps` of ``gears[1]``), for the
+            feedforward's compensation; None without the transmission experiment's arrays.
     """
 
     trajectory: object
@@ -63,6 +71,7 @@ class Inputs(NamedTuple):
     gravity_used: Gravity
     notes: list
     gears: tuple = ({}, {})
+    transmission_maps: tuple | None = None
 
 
 def default_out(config: ScenarioConfig) -> Path:
@@ -70,12 +79,21 @@ def default_out(config: ScenarioConfig) -> Path:
     return timestamped(config.name)
 
 
-def inputs(config: ScenarioConfig, use_cache: bool = True, quiet: bool = True) -> Inputs:
-    """Trajectory, identification, and the J_i and tau_g the controller uses."""
+def inputs(config: ScenarioConfig, use_cache: bool = True, quiet: bool = True,
+           start=None) -> Inputs:
+    """Trajectory, identification, and the J_i and tau_g the controller uses.
+
+    ``start``: None (every experiment runs here, one after the other) or a function that
+    starts a zero-argument callable in a worker and returns a function waiting for its
+    result (or returns None when it cannot): the gears' experiments (single drives,
+    independent of the arm's trajectory and identification) then run there while this
+    process solves the IK and identifies the arm
+    (:func:`ur5_hd.commands.parallel.forked_start`)."""
     from ur5_hd import identification as ident
     from ur5_hd import ik
+    from ur5_hd.identification import transmission
 
-    pending = _start_gear_experiments(config, use_cache, quiet)
+    pending = _start_gear_experiments(config, use_cache, quiet, start)
     traj = ik.solve_trajectory(config, use_cache=use_cache, quiet=quiet)
     inertia = ident.identify_inertia(config, use_cache=use_cache, quiet=quiet)
     gravity = ident.identify_gravity(config, traj, use_cache=use_cache, quiet=quiet)
@@ -86,31 +104,29 @@ def inputs(config: ScenarioConfig, use_cache: bool = True, quiet: bool = True) -
         raise SimulationError(f"gravity identification has shape "
                               f"{np.shape(gravity.tau_hold_model)}, the trajectory "
                               f"{traj.q.shape}: the cached identification is stale")
-    return Inputs(traj, inertia, gravity, J, J_identified, controller_gravity(config, gravity),
-                  notes, _finish_gear_experiments(pending, config, use_cache, quiet))
+    gears = _finish_gear_experiments(pending, config, use_cache, quiet)
+    maps = tuple(transmission.joint_maps(gears[1], config.robot)) if gears[1] else None
+    used = controller_gravity(config.trajectory, config.identification.gravity_source, gravity)
+    return Inputs(traj, inertia, gravity, J, J_identified, used, notes, gears, maps)
 
 
-def _start_gear_experiments(config: ScenarioConfig, use_cache: bool, quiet: bool):
-    """Start :func:`gear_experiments` in a forked worker process, so that the gears'
-    experiments (single drives, independent of the arm's trajectory and identification) run
-    on a second core while this process solves the IK and identifies the arm. Returns the
-    pending result, or None (no fork on this platform, or the cache already has both)."""
-    import multiprocessing as mp
-
+def _start_gear_experiments(config: ScenarioConfig, use_cache: bool, quiet: bool, start):
+    """:func:`gear_experiments` started with ``start`` (see :func:`inputs`); the function
+    waiting for their result, or None (no ``start``, it cannot start a worker, or the cache
+    already has both)."""
     from ur5_hd.cache import is_cached
     from ur5_hd.identification import stiffness, transmission
 
-    if "fork" not in mp.get_all_start_methods() or mp.current_process().daemon:
-        return None                       # (a pool's worker, e.g. a sweep's, has no children)
+    if start is None:
+        return None
     if use_cache and all(is_cached(kind, mod.cache_key(config))
                          for kind, mod in (("stiffness", stiffness),
                                            ("transmission", transmission))):
         return None
-    say("identify stiffness + transmission: the gears' experiments, in parallel", quiet)
-    pool = mp.get_context("fork").Pool(1)
-    pending = pool.apply_async(_gear_worker, (config, use_cache))
-    pool.close()
-    return pool, pending
+    wait = start(lambda: _gear_worker(config, use_cache))
+    if wait is not None:
+        say("identify stiffness + transmission: the gears' experiments, in parallel", quiet)
+    return wait
 
 
 def _gear_worker(config: ScenarioConfig, use_cache: bool):
@@ -122,14 +138,10 @@ def _gear_worker(config: ScenarioConfig, use_cache: bool):
         return None
 
 
-def _finish_gear_experiments(pending, config: ScenarioConfig, use_cache: bool, quiet: bool):
+def _finish_gear_experiments(wait, config: ScenarioConfig, use_cache: bool, quiet: bool):
     """The worker's result (waiting for it), or the experiments run here."""
-    if pending is not None:
-        pool, result = pending
-        try:
-            arrays = result.get()
-        finally:
-            pool.join()
+    if wait is not None:
+        arrays = wait()
         if arrays is not None:
             return arrays
     return gear_experiments(config, use_cache, quiet)
@@ -147,17 +159,19 @@ def gear_experiments(config: ScenarioConfig, use_cache: bool = True,
 
 
 def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False,
-               use_cache: bool = True, quiet: bool = False, plots: bool = True,
-               video: bool = False) -> Path:
-    """The whole pipeline into the run folder ``out``; returns its path."""
+               use_cache: bool = True, quiet: bool = False, start=None, draw=None) -> Path:
+    """The whole pipeline into the run folder ``out``; returns its path. ``start``: see
+    :func:`inputs`; ``draw(stage)``: adds the figures, video and report to a complete run
+    staged in ``stage`` (None: the data alone)."""
     config = sc.config
     out = Path(out) if out is not None else default_out(config)
     check_output_dir(out, overwrite)  # before computing (parent, --overwrite, ur5-hd marker)
     check_length(config)
-    inp = inputs(config, use_cache, quiet)
+    inp = inputs(config, use_cache, quiet, start)
     g = inp.gravity_used
     des = design(config, inp.trajectory, inp.J, g.tau_g, tau_g_rates=g.rates,
-                 inertia=inp.inertia, gravity=inp.gravity, use_cache=use_cache)
+                 inertia=inp.inertia, gravity=inp.gravity,
+                 transmission_maps=inp.transmission_maps, use_cache=use_cache)
     if not quiet:
         print(format_design(des, inp.J_identified))
     results, loop = simulate(config, des, quiet=quiet)
@@ -195,32 +209,11 @@ def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False
             say("warning: " + w)
     else:
         print(format_metrics(m))
-    figures = plots and config.output.figures
-    finish = None if partial else (lambda stage: draw_outputs(stage, figures, video, quiet))
-    write_run(out, overwrite, sc, results, m, inp, partial=partial, finish=finish)
+    write_run(out, overwrite, sc, results, m, inp, partial=partial,
+              finish=None if partial else draw)
     if partial:
         raise SimulationError(m["error"] + f"; partial result in '{out}' (marked PARTIAL)")
     return out
-
-
-def draw_outputs(stage: Path, figures: bool, video: bool, quiet: bool) -> None:
-    """Figures, video and report.md of the complete run staged in ``stage``, drawn before
-    the folder is renamed into place (an interrupt leaves no folder that looks complete).
-    The drawing functions run quiet: their messages would name the temporary folder."""
-    if figures:
-        from ur5_hd.outputs.plots import plot_run
-
-        say("plot: drawing the figures", quiet)
-        plot_run(stage, quiet=True)
-    if video:
-        from ur5_hd.outputs.video import render_run
-
-        say("render: video.mp4 (output.video_* of the run's config)", quiet)
-        render_run(stage, quiet=True)
-    if figures:
-        from ur5_hd.outputs.report import write_report
-
-        write_report(stage)                                   # after the video: links it
 
 
 def write_run(out: Path, overwrite: bool, sc: Scenario, results: dict, metrics: dict,

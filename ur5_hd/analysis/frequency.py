@@ -367,23 +367,23 @@ class FrequencyResult(NamedTuple):
     summary: dict
 
 
-def analyze(config, *, use_cache: bool = True, quiet: bool = False, time_s: float = 0.0,
+def analyze(config, inp, *, use_cache: bool = True, quiet: bool = False, time_s: float = 0.0,
             joints=None, coupled: bool = True) -> FrequencyResult:
     """Measure and model every joint's response at the reference pose at ``time_s`` [s]
     (``joints``: a subset, 0-based; ``coupled`` False skips the coupled experiment, its
-    arrays stay zero and its frequencies nan)."""
+    arrays stay zero and its frequencies nan). ``inp``: the reference and identification
+    the controller is designed from (:func:`ur5_hd.pipeline.inputs` of ``config``)."""
     from ur5_hd.arm import Arm
     from ur5_hd.control.design import design
     from ur5_hd.control.estimator import joint_law
     from ur5_hd.control.linear_model import joint_models
     from ur5_hd.harmonic_drive import drives
     from ur5_hd.model import build_model
-    from ur5_hd.pipeline import inputs
     from ur5_hd.progress import Progress, say
 
-    inp = inputs(config, use_cache, quiet)
     traj, g = inp.trajectory, inp.gravity_used
-    des = design(config, traj, inp.J, g.tau_g, tau_g_rates=g.rates, use_cache=use_cache)
+    des = design(config, traj, inp.J, g.tau_g, tau_g_rates=g.rates,
+                 transmission_maps=inp.transmission_maps, use_cache=use_cache)
     # the coupled experiment holds the other joints with the exact-state gains of the run's
     # weights without delay (a delay-augmented gain applied at once would not be that loop)
     import dataclasses

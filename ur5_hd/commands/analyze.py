@@ -13,6 +13,7 @@ def cli_analyze(args) -> int:
     """``ur5-hd analyze frequency``."""
     from ur5_hd.analysis.frequency import analyze, write
     from ur5_hd.io import check_output_dir, timestamped
+    from ur5_hd.pipeline import inputs
 
     import math
 
@@ -26,7 +27,9 @@ def cli_analyze(args) -> int:
     out = Path(args.out) if args.out is not None else timestamped(f"frequency-{sc.config.name}")
     check_output_dir(out, args.overwrite)
     t0 = time.perf_counter()
-    res = analyze(sc.config, use_cache=not args.no_cache, quiet=args.quiet, time_s=args.time)
+    use_cache = not args.no_cache
+    inp = inputs(sc.config, use_cache, args.quiet)
+    res = analyze(sc.config, inp, use_cache=use_cache, quiet=args.quiet, time_s=args.time)
     write(res, out, args.overwrite, sc.config, figures=not args.no_plots)
     print(f"analyzed {len(res.summary['joints'])} joints in {time.perf_counter() - t0:.1f} s; "
           f"wrote {out}")

@@ -14,10 +14,11 @@ from ur5_hd.outputs import gl
 
 def cli_plot(args) -> int:
     """``ur5-hd plot --run DIR``: figures into DIR/figures/ and DIR/report.md."""
+    from ur5_hd.commands.parallel import forked_map
     from ur5_hd.outputs.plots import plot_run
     from ur5_hd.outputs.report import write_report
 
-    paths = plot_run(args.run, quiet=args.quiet)
+    paths = plot_run(args.run, quiet=args.quiet, mapper=forked_map())
     report = write_report(args.run)
     if not args.quiet:
         print(f"wrote {len(paths)} figures to {paths[0].parent} and {report}")

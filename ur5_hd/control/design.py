@@ -1,7 +1,7 @@
 """Controller design for a reference and its stability gate (seed sections 5-6).
 
 From the reference trajectory (:mod:`ur5_hd.ik`), the link inertias J_i and the gravity
-torques tau_g along the path (:mod:`ur5_hd.identification`, chosen here by
+torques tau_g along the path (:mod:`ur5_hd.identification`, chosen by
 ``identification.inertia_source`` and ``identification.gravity_source``), :func:`design`
 computes the offline feedforward (:mod:`ur5_hd.control.feedforward`), the per-joint dlqr
 gains (:mod:`ur5_hd.control.lqr`, cached) and checks them on the coupled sampled plant: the
@@ -16,15 +16,15 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ur5_hd import timing
 from ur5_hd.arm import Arm
-from ur5_hd.config import ScenarioConfig
+from ur5_hd.config import ControlConfig, ScenarioConfig
 from ur5_hd.control import estimator as est_mod
 from ur5_hd.control import feedforward as ffm
 from ur5_hd.control import lqr
 from ur5_hd.control.digital import drive_model
 from ur5_hd.control.linear_model import joint_models
 from ur5_hd.errors import ConfigError, SimulationError
-from ur5_hd.identification.rig import steps_per_period  # one definition for rig and loop
 from ur5_hd.model import build_model
 from ur5_hd.progress import say
 
@@ -36,7 +36,8 @@ class Design(NamedTuple):
         trajectory: The reference (:class:`ur5_hd.ik.JointTrajectory`).
         J: (6,) link inertias used by the controller [kg m^2].
         tau_g: (n, 6) gravity torques on the links the controller compensates [Nm] (seed
-            sign; per ``identification.gravity_source``, :func:`controller_gravity`).
+            sign; per ``identification.gravity_source``,
+            :func:`ur5_hd.identification.gravity.controller_gravity`).
         feedforward: The offline :class:`~ur5_hd.control.feedforward.Feedforward`.
         gains: Per-joint :class:`~ur5_hd.control.lqr.JointGain` designs.
         coupled: :class:`~ur5_hd.control.lqr.CoupledCheck` of the full plant.
@@ -97,55 +98,6 @@ def controller_inertias(J_identified, source: str) -> tuple[np.ndarray, str | No
     return used, note
 
 
-class Gravity(NamedTuple):
-    """The gravity torques on the links the controller uses along the reference.
-
-    Attributes:
-        tau_g: (n, 6) gravity torque acting on each link [Nm] (seed sign, tau_g = -tau_hold).
-        rates: None (the feedforward differentiates the samples) or the (n, 6) first and
-            second time derivatives of ``tau_g`` [Nm/s, Nm/s^2] of the fit.
-        summary: metrics.json ``gravity``: the source, and the fit through the measured
-            poses with its residual against the model along the path [Nm].
-    """
-
-    tau_g: np.ndarray
-    rates: tuple | None
-    summary: dict
-
-
-def controller_gravity(config: ScenarioConfig, gravity) -> Gravity:
-    """tau_g along the reference per ``identification.gravity_source``.
-
-    ``measured`` (the report's choice, section 6.2): the hold torques of the experiment's
-    ``hold_samples`` poses, fitted over the path phase phi (the reference is q = Q(phi(t)),
-    start ramp included, so the gravity torque is a periodic function of phi alone;
-    :func:`~ur5_hd.identification.gravity.fit_phase`), with the fit's exact time derivatives
-    for the feedforward. ``model``: MuJoCo's exact G(q) at every sample, differentiated by the
-    feedforward's stencils. Either way the fit's residual against the model is reported."""
-    from ur5_hd.identification import gravity as gm
-    from ur5_hd.trajectory import phase
-
-    source = config.identification.gravity_source
-    exact = gm.gravity_torque(gravity)
-    fit = gm.fit_phase(phase(config.trajectory, gravity.t_measured).phi,
-                       -np.asarray(gravity.tau_hold_measured, float))
-    ph = phase(config.trajectory, gravity.t)
-    fitted = gm.along_path(fit, ph)
-    res = fitted[0] - exact
-    summary = {"source": source,
-               "held_poses": int(len(gravity.t_measured)),
-               "fit": {"what": "tau_g(phi) = a_0 + sum_k (a_k cos k phi + b_k sin k phi) "
-                               "through the measured poses, per joint",
-                       "harmonics": fit.harmonics.tolist(),
-                       "leave_one_out_rms_Nm": fit.loo_rms.tolist(),
-                       "residual_vs_model_Nm": {"max": np.abs(res).max(axis=0).tolist(),
-                                                "rms": np.sqrt((res ** 2).mean(axis=0)).tolist()},
-                       "used_by_controller": source == "measured"}}
-    if source == "model":
-        return Gravity(exact, None, summary)
-    return Gravity(fitted[0], (fitted[1], fitted[2]), summary)
-
-
 def check_length(config: ScenarioConfig) -> None:
     """Raise :class:`ConfigError` (``trajectory.laps``) when the reference is too short for
     the feedforward's derivative stencils (``STENCIL_POINTS`` samples)."""
@@ -200,15 +152,16 @@ def coupled_notes(c: lqr.CoupledCheck, feedback: bool, lossless: bool = False) -
     return lqr.stability_gate(c, feedback=feedback, lossless=lossless).warnings
 
 
-def gear_compensation(config: ScenarioConfig, drives, *,
-                      use_cache: bool = True) -> ffm.Compensation | None:
+def gear_compensation(control: ControlConfig, effects, drives, transmission_maps=None,
+                      ) -> ffm.Compensation | None:
     """What the feedforward compensates of the gear (``control.compensate``): with
     ``inverse_dynamics`` only (the report scheme stays the report's), and each effect only
-    where the robot's model has it (``robot.effects``): the flexspline damping c, the
-    hysteresis element (k, F), and the transmission error as the map measured by the
-    transmission experiment (:mod:`ur5_hd.identification.transmission`, cached). None when
-    nothing is compensated."""
-    cc, eff = config.control, config.robot.effects
+    where the robot's model has it (``robot.effects`` = ``effects``): the flexspline damping
+    c, the hysteresis element (k, F), and the transmission error as the per-joint maps
+    ``transmission_maps`` measured by the transmission experiment
+    (:func:`ur5_hd.identification.transmission.joint_maps`). None when nothing is
+    compensated."""
+    cc, eff = control, effects
     if cc.feedforward != "inverse_dynamics":
         return None
     want = cc.compensate
@@ -217,10 +170,10 @@ def gear_compensation(config: ScenarioConfig, drives, *,
                   if want.hysteresis and eff.hysteresis else None)
     maps = None
     if want.transmission_error and eff.transmission_error:
-        from ur5_hd.identification import transmission
-
-        table = transmission.identify_transmission(config, use_cache=use_cache)
-        maps = tuple(transmission.joint_maps(table, config.robot))
+        if transmission_maps is None:
+            raise ValueError("control.compensate.transmission_error needs the measured "
+                             "transmission maps (design(..., transmission_maps=...))")
+        maps = tuple(transmission_maps)
     if not damping.any() and hysteresis is None and maps is None:
         return None
     return ffm.Compensation(damping, hysteresis, maps)
@@ -245,21 +198,23 @@ def reference_sliders(arm, ff, idx) -> tuple[np.ndarray | None, list | None]:
 
 
 def design(config: ScenarioConfig, trajectory, J, tau_g, *, tau_g_rates=None, inertia=None,
-           gravity=None, use_cache: bool = True) -> Design:
+           gravity=None, transmission_maps=None, use_cache: bool = True) -> Design:
     """Controller design for a reference, link inertias ``J`` (6,) [kg m^2] and gravity
     torques ``tau_g`` (n, 6) [Nm] (with their time derivatives ``tau_g_rates`` [Nm/s,
     Nm/s^2] when known exactly, else the feedforward differentiates the samples):
-    feedforward, per-joint dlqr, coupled-plant check."""
+    feedforward, per-joint dlqr, coupled-plant check. ``transmission_maps``: the gears'
+    measured transmission error per joint, needed when the feedforward compensates it
+    (:func:`gear_compensation`)."""
     robot, cc = config.robot, config.control
-    nsub = steps_per_period(config)
+    nsub = timing.steps_per_period(robot.physics.timestep, config.control_period)
     arm = Arm(drive_model(robot, cc.current_loop_bandwidth), robot)
     rigid = build_model(robot, flexible=False) if cc.feedforward == "inverse_dynamics" else None
     ff = ffm.compute(trajectory, arm.drives, mode=cc.feedforward, torsion=cc.torsion_mode,
                      J=J, tau_g=tau_g, tau_g_rates=tau_g_rates, rigid_model=rigid,
                      friction=cc.compensate_friction,
                      smoothing_speed=cc.friction_smoothing_speed, hold=cc.hold,
-                     compensation=(comp := gear_compensation(config, arm.drives,
-                                                             use_cache=use_cache)))
+                     compensation=(comp := gear_compensation(cc, robot.effects, arm.drives,
+                                                             transmission_maps)))
     gains = design_gains(config, J, use_cache=use_cache)
     K = lqr.gain_matrix(gains) * (1.0 if cc.feedback else 0.0)
     # ---- sensors / estimator / delay: the coupled check closes the loop with the whole law

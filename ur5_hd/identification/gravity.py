@@ -47,7 +47,7 @@ import numpy as np
 
 from ur5_hd.arm import Arm
 from ur5_hd.cache import cached
-from ur5_hd.config import N_JOINTS, RobotConfig, ScenarioConfig, digest
+from ur5_hd.config import N_JOINTS, RobotConfig, ScenarioConfig, TrajectoryConfig, digest
 from ur5_hd.identification import rig
 from ur5_hd.io import atomic_savez
 from ur5_hd.model import build_model
@@ -279,3 +279,49 @@ def along_path(fit: PhaseFit, ph: Phase) -> tuple[np.ndarray, np.ndarray, np.nda
     f0, f1, f2 = (fit.derivative(ph.phi, k) for k in (0, 1, 2))
     d1, d2 = ph.d1[:, None], ph.d2[:, None]
     return f0, f1 * d1, f2 * d1 ** 2 + f1 * d2
+
+
+class Gravity(NamedTuple):
+    """The gravity torques on the links the controller uses along the reference.
+
+    Attributes:
+        tau_g: (n, 6) gravity torque acting on each link [Nm] (seed sign, tau_g = -tau_hold).
+        rates: None (the feedforward differentiates the samples) or the (n, 6) first and
+            second time derivatives of ``tau_g`` [Nm/s, Nm/s^2] of the fit.
+        summary: metrics.json ``gravity``: the source, and the fit through the measured
+            poses with its residual against the model along the path [Nm].
+    """
+
+    tau_g: np.ndarray
+    rates: tuple | None
+    summary: dict
+
+
+def controller_gravity(trajectory: TrajectoryConfig, source: str,
+                       gravity: GravityResult) -> Gravity:
+    """tau_g along the reference of ``trajectory`` per ``identification.gravity_source`` =
+    ``source``, from the experiment's result ``gravity``.
+
+    ``measured`` (the report's choice, section 6.2): the hold torques of the experiment's
+    ``hold_samples`` poses, fitted over the path phase phi (the reference is q = Q(phi(t)),
+    start ramp included, so the gravity torque is a periodic function of phi alone;
+    :func:`fit_phase`), with the fit's exact time derivatives for the feedforward. ``model``: MuJoCo's exact G(q) at every sample, differentiated by the
+    feedforward's stencils. Either way the fit's residual against the model is reported."""
+    exact = gravity_torque(gravity)
+    fit = fit_phase(phase(trajectory, gravity.t_measured).phi,
+                    -np.asarray(gravity.tau_hold_measured, float))
+    ph = phase(trajectory, gravity.t)
+    fitted = along_path(fit, ph)
+    res = fitted[0] - exact
+    summary = {"source": source,
+               "held_poses": int(len(gravity.t_measured)),
+               "fit": {"what": "tau_g(phi) = a_0 + sum_k (a_k cos k phi + b_k sin k phi) "
+                               "through the measured poses, per joint",
+                       "harmonics": fit.harmonics.tolist(),
+                       "leave_one_out_rms_Nm": fit.loo_rms.tolist(),
+                       "residual_vs_model_Nm": {"max": np.abs(res).max(axis=0).tolist(),
+                                                "rms": np.sqrt((res ** 2).mean(axis=0)).tolist()},
+                       "used_by_controller": source == "measured"}}
+    if source == "model":
+        return Gravity(exact, None, summary)
+    return Gravity(fitted[0], (fitted[1], fitted[2]), summary)

@@ -36,7 +36,8 @@ import numpy as np
 
 from ur5_hd.arm import UNSTABLE_WARNINGS, Arm
 from ur5_hd.config import IdentificationConfig, RobotConfig, ScenarioConfig, digest
-from ur5_hd.errors import ConfigError, SimulationError
+from ur5_hd import timing
+from ur5_hd.errors import SimulationError
 from ur5_hd.model import build_model
 
 
@@ -171,16 +172,9 @@ def at_converged_step(config: ScenarioConfig) -> ScenarioConfig:
 
 
 def steps_per_period(config: ScenarioConfig) -> int:
-    """Physics steps per control period [1], for the rig and the closed-loop simulation alike
-    (:mod:`ur5_hd.simulation` uses this one): the control period
-    ``trajectory.sample_period`` [s] must be a whole number of physics timesteps [s]."""
-    dt, period = config.robot.physics.timestep, config.control_period
-    n = int(round(period / dt))
-    if n < 1 or abs(n * dt - period) > 1e-9 * period:
-        raise ConfigError("robot.physics.timestep.value", dt,
-                          f"a divisor of the control period trajectory.sample_period = {period} s "
-                          "(a whole number of physics steps per control period)")
-    return n
+    """Physics steps per control period of ``config`` (:func:`ur5_hd.timing.steps_per_period`
+    of its physics timestep and control period)."""
+    return timing.steps_per_period(config.robot.physics.timestep, config.control_period)
 
 
 def make_rig(robot: RobotConfig, *, gravity: bool) -> Arm:

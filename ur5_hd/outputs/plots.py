@@ -27,8 +27,6 @@ table3_inertia.png             inertia identification next to the seed's Table 3
 from __future__ import annotations
 
 import io
-import multiprocessing as mp
-import os
 from pathlib import Path
 from typing import Callable, NamedTuple
 
@@ -670,15 +668,14 @@ def save_figure(fig: Figure, path: Path) -> Path:
     return atomic_write_bytes(path, buf.getvalue())
 
 
-_JOB: tuple[RunData, Style, Path] | None = None  # what forked workers draw
 #: figures drawn from the inputs alone (no "partial run" banner)
 TRAJECTORY_ONLY = ("fig10_desired_workspace.png", "fig11_desired_joints.png",
                    "fig15_gravity.png", "table3_inertia.png", "fig8_stiffness.png",
                    "transmission_error.png")
 
 
-def _draw(k: int) -> Path:
-    run, style, out = _JOB
+def draw_figure(run: RunData, style: Style, out: Path, k: int) -> Path:
+    """Draw figure ``k`` of :data:`FIGURES` of ``run`` into the folder ``out``; its path."""
     spec = FIGURES[k]
     with rc_context(RC):
         fig = spec.build(run, style)
@@ -689,34 +686,21 @@ def _draw(k: int) -> Path:
     return save_figure(fig, out / spec.name)
 
 
-def plot_run(run_dir: str | Path, quiet: bool = False, workers: int | None = None) -> list[Path]:
+def plot_run(run_dir: str | Path, quiet: bool = False, mapper=map) -> list[Path]:
     """Write every figure of :data:`FIGURES` into ``run_dir/figures/``; return the paths.
     A partial (diverged) run is drawn up to the divergence, with a banner saying so.
 
-    The figures are drawn by ``workers`` forked processes (default: one per CPU, at most 4;
-    1 = in this process)."""
-    global _JOB
+    ``mapper(fn, items)`` draws the figures (the builtin ``map``: one after the other in
+    this process; :func:`ur5_hd.commands.parallel.forked_map`: in forked workers)."""
     run = load_run(run_dir, NEEDS_PLOTS, partial_ok=True)
     out = run.path / "figures"
-    _JOB = (run, Style.of(run.output), out)
+    style = Style.of(run.output)
     n = len(FIGURES)
-    workers = workers or min(4, os.cpu_count() or 1)
     bar = Progress("plot", n, quiet=quiet)
-    try:
-        if workers > 1 and "fork" in mp.get_all_start_methods():
-            with mp.get_context("fork").Pool(workers) as pool:
-                paths = []
-                for path in pool.imap(_draw, range(n)):
-                    paths.append(path)
-                    if len(paths) < n:
-                        bar.update(len(paths))
-        else:
-            paths = []
-            for k in range(n):
-                paths.append(_draw(k))
-                if k + 1 < n:
-                    bar.update(k + 1)
-    finally:
-        _JOB = None
+    paths = []
+    for path in mapper(lambda k: draw_figure(run, style, out, k), range(n)):
+        paths.append(path)
+        if len(paths) < n:
+            bar.update(len(paths))
     bar.done()  # the callers (ur5-hd plot, simulate) say what they wrote
     return paths

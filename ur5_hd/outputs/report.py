@@ -309,3 +309,26 @@ def write_report(run_dir: str | Path) -> Path:
     """Write ``run_dir/report.md`` (atomically) and return its path."""
     run = load_run(run_dir, partial_ok=True)
     return atomic_write_text(run.path / "report.md", render_report(run))
+
+
+def draw_run(stage: Path, *, figures: bool = True, video: bool = False, quiet: bool = True,
+             mapper=map) -> None:
+    """Figures (drawn by ``mapper``, see :func:`ur5_hd.outputs.plots.plot_run`), video and
+    report.md of the complete run staged in ``stage``: the ``draw`` of
+    :func:`ur5_hd.pipeline.run_folder`, called before the folder is renamed into place (an
+    interrupt leaves no folder that looks complete). The drawing functions run quiet: their
+    messages would name the temporary folder."""
+    from ur5_hd.progress import say
+
+    if figures:
+        from ur5_hd.outputs.plots import plot_run
+
+        say("plot: drawing the figures", quiet)
+        plot_run(stage, quiet=True, mapper=mapper)
+    if video:
+        from ur5_hd.outputs.video import render_run
+
+        say("render: video.mp4 (output.video_* of the run's config)", quiet)
+        render_run(stage, quiet=True)
+    if figures:
+        write_report(stage)                                   # after the video: links it

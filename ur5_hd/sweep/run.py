@@ -109,7 +109,7 @@ def simulate_metrics(config, *, use_cache: bool = True):
     g = inp.gravity_used
     try:
         des = design(config, inp.trajectory, inp.J, g.tau_g, tau_g_rates=g.rates,
-                     use_cache=use_cache)
+                     transmission_maps=inp.transmission_maps, use_cache=use_cache)
     except SimulationError as exc:                     # the stability gate
         raise DesignRefused(str(exc)) from None
     results, loop = simulate(config, des, quiet=True)
