@@ -18,8 +18,8 @@ import yaml
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from ur5_hd.config import (DEFAULT_ROBOT, DEFAULT_SCENARIO, apply_overrides, load_robot,
-                           load_scenario, resolve_raw)
+from ur5_hd.config import (DEFAULT_ROBOT, DEFAULT_SCENARIO, ScenarioConfig, apply_overrides,
+                           load_robot, load_scenario, resolve_raw)
 from ur5_hd.errors import ConfigError
 
 CASES = settings(max_examples=300, deadline=None, derandomize=True, database=None,
@@ -217,7 +217,7 @@ SET_VALUES = st.one_of(
 def test_random_set_strings_load_or_name_the_key(key, value, sep):
     item = f"{key}{sep}{value}"
     try:
-        raw = apply_overrides(SCENARIO, [item])
+        raw = apply_overrides(SCENARIO, [item], ScenarioConfig)
     except ConfigError as exc:   # the --set item itself is bad: its key or its value named
         assert "\n" not in str(exc) and "allowed:" in str(exc)
         assert exc.key == "--set" or exc.key == key.strip() or key.strip().startswith(exc.key), \
@@ -231,7 +231,7 @@ def test_random_set_strings_load_or_name_the_key(key, value, sep):
 def test_several_set_strings_load_or_name_the_key(items):
     sets = [f"{k}={v}" for k, v in items]
     try:
-        raw = apply_overrides(SCENARIO, sets)
+        raw = apply_overrides(SCENARIO, sets, ScenarioConfig)
     except ConfigError as exc:
         assert "from --set" in str(exc) and "\n" not in str(exc)
         return

@@ -13,7 +13,7 @@ import yaml
 
 from ur5_hd.cli import main
 from ur5_hd.config import CONFIG_DIR, DEFAULT_ROBOT, DEFAULT_SCENARIO, load_robot
-from ur5_hd.config.schema import KINDS, json_schema, schema_path, schema_text
+from ur5_hd.commands.schema import KINDS, json_schema, schema_path, schema_text
 from ur5_hd.errors import ConfigError
 
 FILES = {"robot": DEFAULT_ROBOT, "scenario": DEFAULT_SCENARIO,

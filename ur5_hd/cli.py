@@ -51,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
                                       "(configs/schema/*.schema.json)")
     p.add_argument("kind", choices=["robot", "scenario", "sweep"])
     p.add_argument("--out", type=Path, default=None, help="JSON file (default: standard output)")
-    p.set_defaults(handler="ur5_hd.config.schema:cli_schema")
+    p.set_defaults(handler="ur5_hd.commands.schema:cli_schema")
 
     p = sub.add_parser("info", help="inspect the model: masses, gears, natural frequencies")
     _scenario_args(p, computes=False)

@@ -9,5 +9,7 @@ its folder through :func:`ur5_hd.io.staged_output_dir` and prints the stage's te
 * :mod:`.ik` -- ``ik``;
 * :mod:`.identify` -- ``identify inertia|gravity``;
 * :mod:`.simulate` -- ``simulate`` (:mod:`ur5_hd.pipeline`);
-* :mod:`.outputs` -- ``plot``, ``render`` and ``view``.
+* :mod:`.outputs` -- ``plot``, ``render`` and ``view``;
+* :mod:`.schema` -- ``schema``: the JSON Schema of the robot, scenario and sweep files;
+* :mod:`.parallel` -- the forked workers the commands hand the library functions.
 """

@@ -12,7 +12,7 @@ Every physical number is a quantity ``{value, unit, source}`` whose unit is chec
 (:mod:`ur5_hd.config.quantities`); unknown keys, wrong types and non-physical values are a
 :class:`~ur5_hd.errors.ConfigError` naming the dotted key, the value and what is allowed.
 ``--set key=value`` changes a scenario from the command line (:mod:`ur5_hd.config.overrides`);
-:mod:`ur5_hd.config.schema` writes the JSON Schema editors use to check the files.
+:mod:`ur5_hd.commands.schema` writes the JSON Schema editors use to check the files.
 
 Inside the package everything is SI with angles in radians; fields whose name ends in
 ``_deg`` are the only degrees, and each has a radian property.
@@ -23,12 +23,12 @@ from ur5_hd.config.quantities import (FROM_YAML, Mat3, Unit, Vec3, Vec4, Vec6, d
                                       read_yaml, section, to_mapping, validate)
 from ur5_hd.config.robot import (CONFIG_DIR, DEFAULT_ROBOT, N_JOINTS, ActiveEffects, Box,
                                  DHTable, Friction, GearSize, HDEffects, Integrator, JointLimits,
-                                 Link, Payload, Physics, RobotConfig, load_robot)
+                                 Link, Payload, Physics, RobotConfig)
 from ur5_hd.config.scenario import (DEFAULT_SCENARIO, ControlConfig, IdentificationConfig,
                                     IKConfig, OutputConfig, Scenario, ScenarioConfig,
                                     SensorsConfig, SimulationConfig, TrajectoryConfig,
-                                    is_scenario, load_scenario, required_sections, resolve_raw,
-                                    scenario_robot_file, sensor_preset)
+                                    is_scenario, load_robot, load_scenario, required_sections,
+                                    resolve_raw, scenario_robot_file, sensor_preset)
 
 
 __all__ = [

@@ -115,15 +115,13 @@ def _merge_quantity(old, new):
     return new
 
 
-def apply_overrides(raw: dict, overrides: list[str] | tuple[str, ...], cls=None) -> dict:
-    """Apply ``key=value`` strings (value parsed as YAML) to a raw scenario mapping (of the
-    config class ``cls``, default :class:`~ur5_hd.config.ScenarioConfig`).
+def apply_overrides(raw: dict, overrides: list[str] | tuple[str, ...], cls) -> dict:
+    """Apply ``key=value`` strings (value parsed as YAML) to a raw mapping of the config
+    class ``cls`` (e.g. :class:`~ur5_hd.config.ScenarioConfig` for a scenario file).
 
     YAML 1.1 reads ``1e9`` (no dot, no signed exponent) as text; in a ``--set`` value such a
     float-parsable string is taken as the number when the field is numeric (files stay
     strict: there it is an error). Errors name the ``--set`` item ("from --set ...")."""
-    if cls is None:
-        from ur5_hd.config.scenario import ScenarioConfig as cls
     raw = copy.deepcopy(raw)
     for item in overrides or ():
         if "=" not in item:

@@ -15,7 +15,7 @@ from typing import Annotated, Literal, Union
 import numpy as np
 
 from ur5_hd import validation as v
-from ur5_hd.config.quantities import Mat3, Unit, Vec3, Vec6, read_yaml, section, validate
+from ur5_hd.config.quantities import Mat3, Unit, Vec3, Vec6, section
 from ur5_hd.errors import ConfigError
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent.parent / "configs"
@@ -368,16 +368,3 @@ class RobotConfig:
         [Nm] or ``gear_array("max_input_speed")`` [rad/s]; units as on :class:`GearSize`."""
         return np.array([getattr(self.gear(i), name) for i in range(len(self.joint_gears))],
                         dtype=float)
-
-
-def load_robot(path: str | Path | None = None, data: dict | None = None) -> RobotConfig:
-    """Load and validate ``configs/ur5.yaml`` (or ``path``, or an already-read mapping)."""
-    from ur5_hd.config.scenario import is_scenario
-
-    src = str(path or DEFAULT_ROBOT)
-    raw = data if data is not None else read_yaml(path or DEFAULT_ROBOT)
-    if is_scenario(raw):
-        raise ConfigError("config file", src, "a robot YAML such as configs/ur5.yaml, not a "
-                                              "scenario file (its 'robot:' key names the robot "
-                                              "YAML)")
-    return validate(RobotConfig, raw, source=src)

@@ -17,7 +17,7 @@ import numpy as np
 from ur5_hd import validation as v
 from ur5_hd.config.overrides import apply_overrides, error_source
 from ur5_hd.config.quantities import Unit, Vec3, Vec4, Vec6, read_yaml, section, to_mapping, validate
-from ur5_hd.config.robot import CONFIG_DIR, RobotConfig
+from ur5_hd.config.robot import CONFIG_DIR, DEFAULT_ROBOT, RobotConfig
 from ur5_hd.errors import ConfigError
 
 DEFAULT_SCENARIO = CONFIG_DIR / "default.yaml"
@@ -513,6 +513,17 @@ def is_scenario(raw: dict) -> bool:
     robot_keys = {f.name for f in dataclasses.fields(RobotConfig)}
     scenario_keys = {f.name for f in dataclasses.fields(ScenarioConfig)}
     return isinstance(raw, dict) and bool(set(raw) & (scenario_keys - robot_keys))
+
+
+def load_robot(path: str | Path | None = None, data: dict | None = None) -> RobotConfig:
+    """Load and validate ``configs/ur5.yaml`` (or ``path``, or an already-read mapping)."""
+    src = str(path or DEFAULT_ROBOT)
+    raw = data if data is not None else read_yaml(path or DEFAULT_ROBOT)
+    if is_scenario(raw):
+        raise ConfigError("config file", src, "a robot YAML such as configs/ur5.yaml, not a "
+                                              "scenario file (its 'robot:' key names the robot "
+                                              "YAML)")
+    return validate(RobotConfig, raw, source=src)
 
 
 def scenario_robot_file(raw: dict, path: str | Path) -> Path | None:

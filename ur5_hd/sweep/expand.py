@@ -63,9 +63,9 @@ def _walk(raw: dict, key: str):
 def base_value(scenario: str | Path | None, key: str, set_items=()) -> float:
     """The number at ``--set`` key ``key`` of the scenario file (None: configs/default.yaml)
     after the ``set_items`` (a quantity's value); ConfigError when it is not a number."""
-    from ur5_hd.config import apply_overrides, resolve_raw
+    from ur5_hd.config import ScenarioConfig, apply_overrides, resolve_raw
 
-    raw = apply_overrides(resolve_raw(scenario)[0], list(set_items))
+    raw = apply_overrides(resolve_raw(scenario)[0], list(set_items), ScenarioConfig)
     value = _walk(raw, key)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(key, value, "a number in the scenario for scale: true (the base value "
@@ -130,7 +130,7 @@ def check_keys(spec: SweepSpec, scenario: str | Path | None = None) -> None:
     from ur5_hd.config.overrides import type_path
     from ur5_hd.config.quantities import field_type
 
-    raw = apply_overrides(resolve_raw(scenario)[0], list(spec.set))
+    raw = apply_overrides(resolve_raw(scenario)[0], list(spec.set), ScenarioConfig)
     for name, keys in spec.parameters():
         for k in keys:
             if field_type(ScenarioConfig, type_path(raw, k.split("."))) is None:

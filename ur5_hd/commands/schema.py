@@ -14,18 +14,13 @@ import sys
 
 from pydantic import TypeAdapter
 
-from ur5_hd.config.robot import CONFIG_DIR, RobotConfig
-from ur5_hd.config.scenario import ScenarioConfig
+from ur5_hd.config import CONFIG_DIR, RobotConfig, ScenarioConfig
+from ur5_hd.sweep.spec import SweepSpec
 
 SCHEMA_DIR = CONFIG_DIR / "schema"
-def _sweep_spec():
-    from ur5_hd.sweep.spec import SweepSpec
 
-    return SweepSpec
-
-
-#: file kind -> its config class (the sweep spec's model is imported on use)
-KINDS = {"robot": RobotConfig, "scenario": ScenarioConfig, "sweep": _sweep_spec}
+#: file kind -> its config class
+KINDS = {"robot": RobotConfig, "scenario": ScenarioConfig, "sweep": SweepSpec}
 
 
 def _quantity_defaults(node) -> None:
@@ -44,9 +39,7 @@ def _quantity_defaults(node) -> None:
 
 def json_schema(kind: str) -> dict:
     """The JSON Schema of a ``robot``, ``scenario`` or ``sweep`` (spec) YAML file."""
-    cls = KINDS[kind]
-    cls = cls() if kind == "sweep" else cls
-    schema = TypeAdapter(cls).json_schema(mode="validation")
+    schema = TypeAdapter(KINDS[kind]).json_schema(mode="validation")
     _quantity_defaults(schema)
     if kind == "scenario":
         inline = schema["properties"]["robot"]
