@@ -39,6 +39,8 @@ def imported(source: str, module: str, is_package: bool, known) -> list[tuple[in
             else:
                 base = node.module
             for a in node.names:
+                if base == ROOT and a.name.startswith("__"):
+                    continue                      # __version__: package metadata, no code
                 sub = f"{base}.{a.name}"
                 out.append((node.lineno, sub if known(sub) else base))
     return [(line, name) for line, name in out if name == ROOT or name.startswith(ROOT + ".")]

@@ -4,7 +4,8 @@ function-local, and holds the package to this).
 
 Each layer is a tuple of groups; a group is a tuple of module names, each naming the
 module or package itself and everything under it (the longest name that matches a module
-decides its group). Groups of one layer are peers and do not import each other: the
+decides its group). ``from ur5_hd import __version__`` (a dunder name of the package, no
+code) is no dependency on the facade. Groups of one layer are peers and do not import each other: the
 identification rigs and the controller design both take the step plan from
 :mod:`ur5_hd.timing`, and the pipeline hands the design what it needs of the identification.
 
@@ -18,7 +19,8 @@ identification rigs and the controller design both take the step plan from
 * arm -- named state access on a model (modes, the reference's IK);
 * identification | control -- the rigs' experiments | linear models, LQR, estimator,
   feedforward, the gate;
-* simulation -- the closed loop;
+* simulation -- the closed loop, and the record of what computed it (versions, the forces'
+  implementation);
 * analysis -- frequency responses (simulation and control, never the pipeline);
 * text -- what the commands and the pipeline print (:mod:`ur5_hd.outputs.text`);
 * pipeline -- one ``simulate``: the staged run folder, its stages in order;
@@ -45,7 +47,7 @@ LAYERS: tuple[tuple[tuple[str, ...], ...], ...] = (
     (("ur5_hd.model", "ur5_hd.pose_ik"),),
     (("ur5_hd.arm", "ur5_hd.modal", "ur5_hd.ik"),),
     (("ur5_hd.identification",), ("ur5_hd.control",)),
-    (("ur5_hd.simulation",),),
+    (("ur5_hd.simulation", "ur5_hd.engine"),),
     (("ur5_hd.analysis",),),
     (("ur5_hd.outputs.text",),),
     (("ur5_hd.pipeline",),),
