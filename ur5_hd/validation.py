@@ -24,14 +24,6 @@ def as_array(key: str, value, shape: tuple[int, ...]) -> np.ndarray:
     return arr
 
 
-def positive(key: str, value: float, *, strict: bool = True) -> float:
-    """Check ``value > 0`` (or ``>= 0`` when ``strict`` is False)."""
-    ok = value > 0 if strict else value >= 0
-    if not ok or not np.isfinite(value):
-        raise ConfigError(key, value, "a finite number > 0" if strict else "a finite number >= 0")
-    return value
-
-
 def inertia_matrix(key: str, value, *, definite: bool = True) -> np.ndarray:
     """Check a 3x3 inertia: symmetric, positive definite (semi-definite when ``definite``
     is False: a point mass has zero inertia about its centre), principal moments obey the

@@ -29,7 +29,7 @@ from typing import Annotated, Any, Literal, Union
 import numpy as np
 import pydantic
 import yaml
-from pydantic import ConfigDict, TypeAdapter, ValidationError
+from pydantic import ConfigDict, Field, TypeAdapter, ValidationError
 from pydantic_core import PydanticCustomError, core_schema
 
 from ur5_hd.errors import ConfigError
@@ -44,6 +44,18 @@ Vec3 = tuple[float, float, float]
 Vec4 = tuple[float, float, float, float]
 Vec6 = tuple[float, float, float, float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
+
+#: a number > 0 and a number >= 0 (pydantic's own constraints; an error reads "a finite
+#: number > 0" at the key, :func:`config_error`)
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+PositiveVec3 = tuple[Positive, Positive, Positive]
+PositiveVec6 = tuple[Positive, Positive, Positive, Positive, Positive, Positive]
+NonNegativeVec4 = tuple[NonNegative, NonNegative, NonNegative, NonNegative]
+
+#: pydantic's error type of a number constraint -> its comparison and the bound's name
+_BOUNDS = {"greater_than": (">", "gt"), "greater_than_equal": (">=", "ge"),
+           "less_than": ("<", "lt"), "less_than_equal": ("<=", "le")}
 
 #: pydantic settings of every config class: unknown keys and non-finite numbers are errors.
 SECTION_CONFIG = ConfigDict(extra="forbid", allow_inf_nan=False)
@@ -310,6 +322,9 @@ def _allowed(err: dict, root, path: list, value) -> tuple[str, list]:
         return "a number", path
     if kind == "finite_number":
         return "a finite number", path
+    if kind in _BOUNDS:
+        op, name = _BOUNDS[kind]
+        return f"a finite number {op} {ctx[name]:g}", path
     if kind in ("int_type", "int_parsing", "int_from_float"):
         return "an integer", path
     if kind in ("bool_type", "bool_parsing"):

@@ -15,7 +15,8 @@ from typing import Annotated, Literal, Union
 import numpy as np
 
 from ur5_hd import validation as v
-from ur5_hd.config.quantities import Mat3, Unit, Vec3, Vec6, section
+from ur5_hd.config.quantities import (Mat3, NonNegative, Positive, PositiveVec3, PositiveVec6,
+                                      Unit, Vec3, Vec6, section)
 from ur5_hd.errors import ConfigError
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent.parent / "configs"
@@ -43,11 +44,7 @@ class Box:
     """A parallelepiped: centre and full edge lengths in the body frame [m]."""
 
     center: Annotated[Vec3, Unit("m")]
-    size: Annotated[Vec3, Unit("m")]
-
-    def __post_init__(self):
-        for i, s in enumerate(self.size):
-            v.positive(f"size.value[{i}]", s)
+    size: Annotated[PositiveVec3, Unit("m")]
 
 
 @section
@@ -56,14 +53,13 @@ class Link:
     with axes of frame i [kg m^2], and the parallelepiped that draws it."""
 
     name: str
-    mass: Annotated[float, Unit("kg")]
+    mass: Annotated[Positive, Unit("kg")]
     com: Annotated[Vec3, Unit("m")]
     inertia: Annotated[Mat3, Unit("kg m^2")]
     box: Box
     source: str = ""
 
     def __post_init__(self):
-        v.positive("mass.value", self.mass)
         v.inertia_matrix("inertia.value", self.inertia)
 
 
@@ -73,14 +69,13 @@ class Payload:
     mass [kg], centre of mass [m] and inertia about the centre of mass [kg m^2] (zero unless
     given: a point mass). The UR5 is rated for 5 kg (shared/reference/ur5_cb3.md)."""
 
-    mass: Annotated[float, Unit("kg")]
+    mass: Annotated[NonNegative, Unit("kg")]
     com: Annotated[Vec3, Unit("m")] = (0.0, 0.0, 0.0)
     inertia: Annotated[Mat3, Unit("kg m^2")] = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
                                                 (0.0, 0.0, 0.0))
     source: str = ""
 
     def __post_init__(self):
-        v.positive("mass.value", self.mass, strict=False)
         v.inertia_matrix("inertia.value", self.inertia, definite=False)
 
 
@@ -88,40 +83,33 @@ class Payload:
 class GearSize:
     """Datasheet of one Harmonic Drive unit size (shared/reference/harmonic_drive_hfus.md)."""
 
-    ratio: Annotated[float, Unit("1")]
-    input_inertia: Annotated[float, Unit("kg m^2")]
-    T1: Annotated[float, Unit("Nm")]
+    ratio: Annotated[Positive, Unit("1")]
+    input_inertia: Annotated[Positive, Unit("kg m^2")]
+    T1: Annotated[Positive, Unit("Nm")]
     T2: Annotated[float, Unit("Nm")]
-    K1: Annotated[float, Unit("Nm/rad")]
-    K2: Annotated[float, Unit("Nm/rad")]
-    K3: Annotated[float, Unit("Nm/rad")]
-    rated_torque: Annotated[float, Unit("Nm")]
-    repeated_peak_torque: Annotated[float, Unit("Nm")]
-    average_torque: Annotated[float, Unit("Nm")]
-    momentary_peak_torque: Annotated[float, Unit("Nm")]
-    max_input_speed_rpm: Annotated[float, Unit("rpm")]
+    K1: Annotated[Positive, Unit("Nm/rad")]
+    K2: Annotated[Positive, Unit("Nm/rad")]
+    K3: Annotated[Positive, Unit("Nm/rad")]
+    rated_torque: Annotated[Positive, Unit("Nm")]
+    repeated_peak_torque: Annotated[Positive, Unit("Nm")]
+    average_torque: Annotated[Positive, Unit("Nm")]
+    momentary_peak_torque: Annotated[Positive, Unit("Nm")]
+    max_input_speed_rpm: Annotated[Positive, Unit("rpm")]
     # Flexspline losses and kinematic error (robot.fidelity: full; ur5_hd.harmonic_drive):
     # viscous damping on the torsion rate; the hysteresis loop's width at zero torque after
     # +-TN (the datasheet's hysteresis loss) and the stiffness of its slip element; the
     # transmission error's amplitudes at twice the wave-generator angle and once per
     # output turn.
-    flexspline_damping: Annotated[float, Unit("Nm s/rad")]
-    hysteresis_loss: Annotated[float, Unit("rad")]
-    hysteresis_stiffness: Annotated[float, Unit("Nm/rad")]
-    transmission_error_input2: Annotated[float, Unit("rad")]
-    transmission_error_output1: Annotated[float, Unit("rad")]
+    flexspline_damping: Annotated[NonNegative, Unit("Nm s/rad")]
+    hysteresis_loss: Annotated[NonNegative, Unit("rad")]
+    hysteresis_stiffness: Annotated[Positive, Unit("Nm/rad")]
+    transmission_error_input2: Annotated[NonNegative, Unit("rad")]
+    transmission_error_output1: Annotated[NonNegative, Unit("rad")]
     source: str = ""
 
     def __post_init__(self):
-        for name in ("ratio", "input_inertia", "T1", "K1", "K2", "K3", "rated_torque",
-                     "repeated_peak_torque", "average_torque", "momentary_peak_torque",
-                     "max_input_speed_rpm", "hysteresis_stiffness"):
-            v.positive(f"{name}.value", getattr(self, name))
         if self.T2 <= self.T1:
             raise ConfigError("T2.value", self.T2, f"a torque > T1 = {self.T1} Nm")
-        for name in ("flexspline_damping", "hysteresis_loss", "transmission_error_input2",
-                     "transmission_error_output1"):
-            v.positive(f"{name}.value", getattr(self, name), strict=False)
         if self.hysteresis_loss >= 2 * self.T1 / self.K1:
             raise ConfigError("hysteresis_loss.value", self.hysteresis_loss,
                               f"a width < 2 T1/K1 = {2 * self.T1 / self.K1:.6g} rad (the "
@@ -141,17 +129,14 @@ class Friction:
     for positive motor speed, ``wg_coulomb_minus`` (negative) for negative speed; likewise
     for the flexspline."""
 
-    wg_viscous: Annotated[float, Unit("Nm s/rad")]
-    wg_coulomb_plus: Annotated[float, Unit("Nm")]
+    wg_viscous: Annotated[NonNegative, Unit("Nm s/rad")]
+    wg_coulomb_plus: Annotated[NonNegative, Unit("Nm")]
     wg_coulomb_minus: Annotated[float, Unit("Nm")]
-    flexspline_coulomb_plus: Annotated[float, Unit("Nm")]
+    flexspline_coulomb_plus: Annotated[NonNegative, Unit("Nm")]
     flexspline_coulomb_minus: Annotated[float, Unit("Nm")]
     source: str = ""
 
     def __post_init__(self):
-        v.positive("wg_viscous.value", self.wg_viscous, strict=False)
-        v.positive("wg_coulomb_plus.value", self.wg_coulomb_plus, strict=False)
-        v.positive("flexspline_coulomb_plus.value", self.flexspline_coulomb_plus, strict=False)
         if self.wg_coulomb_minus > 0:
             raise ConfigError("wg_coulomb_minus.value", self.wg_coulomb_minus,
                               "a torque <= 0 (it acts for negative speed)")
@@ -164,15 +149,10 @@ class Friction:
 class JointLimits:
     """UR5 joint limits (shared/reference/ur5_cb3.md)."""
 
-    position_deg: Annotated[Vec6, Unit("deg")]
-    speed_deg_s: Annotated[Vec6, Unit("deg/s")]
-    torque: Annotated[Vec6, Unit("Nm")]
+    position_deg: Annotated[PositiveVec6, Unit("deg")]
+    speed_deg_s: Annotated[PositiveVec6, Unit("deg/s")]
+    torque: Annotated[PositiveVec6, Unit("Nm")]
     source: str = ""
-
-    def __post_init__(self):
-        for name in ("position_deg", "speed_deg_s", "torque"):
-            for i, x in enumerate(getattr(self, name)):
-                v.positive(f"{name}.value[{i}]", x)
 
     @property
     def position(self) -> np.ndarray:
@@ -199,18 +179,18 @@ class Physics:
     scripts/timestep_study.py."""
 
     gravity: Annotated[Vec3, Unit("m/s^2")]
-    timestep: Annotated[float, Unit("s")]
+    timestep: Annotated[Positive, Unit("s")]
     integrator: Integrator
-    friction_solref_timeconst: Annotated[float, Unit("s")]
+    friction_solref_timeconst: Annotated[Positive, Unit("s")]
     friction_solimp_impedance: Annotated[float, Unit("1")]
-    rotor_placeholder_mass: Annotated[float, Unit("kg")]
+    rotor_placeholder_mass: Annotated[Positive, Unit("kg")]
     # The hysteresis slip element's time constant in physics steps (numerical: it follows
     # the torsion quasi-statically, see ur5_hd.model)
     hysteresis_slip_steps: Annotated[float, Unit("1")]
     #: MuJoCo noslip iterations: remove the soft frictionloss constraint's creep at standstill
     noslip_iterations: int = 1
     solver: Solver = "Newton"
-    fast_timestep: Annotated[float, Unit("s")] | None = None
+    fast_timestep: Annotated[Positive, Unit("s")] | None = None
     fast_integrator: Integrator | None = None
     fast_solver: Solver | None = None
     source: str = ""
@@ -230,9 +210,7 @@ class Physics:
         return getattr(self, "_converged", (self.timestep, self.integrator, self.solver))
 
     def __post_init__(self):
-        v.positive("timestep.value", self.timestep)
         if self.fast_timestep is not None:
-            v.positive("fast_timestep.value", self.fast_timestep)
             if self.fast_timestep > 0.01:
                 raise ConfigError("fast_timestep.value", self.fast_timestep, "a step <= 0.01 s")
         if (self.fast_timestep is None) != (self.fast_integrator is None):
@@ -243,11 +221,9 @@ class Physics:
                               "an integer 0..100 (0: the frictionloss constraint creeps)")
         if self.timestep > 0.01:
             raise ConfigError("timestep.value", self.timestep, "a step <= 0.01 s")
-        v.positive("friction_solref_timeconst.value", self.friction_solref_timeconst)
         if not 0 < self.friction_solimp_impedance < 1:
             raise ConfigError("friction_solimp_impedance.value", self.friction_solimp_impedance,
                               "a number in (0, 1)")
-        v.positive("rotor_placeholder_mass.value", self.rotor_placeholder_mass)
         if not 1.0 <= self.hysteresis_slip_steps <= 100.0:
             raise ConfigError("hysteresis_slip_steps.value", self.hysteresis_slip_steps,
                               "a number of physics steps in [1, 100] (below one step the "

@@ -14,9 +14,9 @@ from typing import Annotated, Literal, Union
 
 import numpy as np
 
-from ur5_hd import validation as v
 from ur5_hd.config.overrides import apply_overrides, error_source
-from ur5_hd.config.quantities import Unit, Vec3, Vec4, Vec6, read_yaml, section, to_mapping, validate
+from ur5_hd.config.quantities import (NonNegative, NonNegativeVec4, Positive, PositiveVec6, Unit,
+                                      Vec3, Vec6, read_yaml, section, to_mapping, validate)
 from ur5_hd.config.robot import CONFIG_DIR, DEFAULT_ROBOT, RobotConfig
 from ur5_hd.errors import ConfigError
 
@@ -34,24 +34,18 @@ class TrajectoryConfig:
     plus ``laps`` laps at speed, sampled every ``sample_period`` [s]."""
 
     center: Annotated[tuple[float, float], Unit("m")]
-    semi_axes: Annotated[tuple[float, float], Unit("m")]
+    semi_axes: Annotated[tuple[Positive, Positive], Unit("m")]
     height: Annotated[float, Unit("m")]
     start_phase_deg: Annotated[float, Unit("deg")]
     direction: Literal["counterclockwise", "clockwise"]
-    angular_velocity: Annotated[float, Unit("rad/s")]
+    angular_velocity: Annotated[Positive, Unit("rad/s")]
     start: Literal["smooth", "abrupt"]
-    ramp_time: Annotated[float, Unit("s")]
-    laps: Annotated[float, Unit("1")]
-    sample_period: Annotated[float, Unit("s")]
+    ramp_time: Annotated[Positive, Unit("s")]
+    laps: Annotated[Positive, Unit("1")]
+    sample_period: Annotated[Positive, Unit("s")]
     orientation_rpy_deg: Annotated[Vec3, Unit("deg")]
 
     def __post_init__(self):
-        for i, s in enumerate(self.semi_axes):
-            v.positive(f"semi_axes.value[{i}]", s)
-        v.positive("angular_velocity.value", self.angular_velocity)
-        v.positive("ramp_time.value", self.ramp_time)
-        v.positive("laps.value", self.laps)
-        v.positive("sample_period.value", self.sample_period)
         if self.sample_period > 0.1:
             raise ConfigError("sample_period.value", self.sample_period, "a period <= 0.1 s")
 
@@ -84,29 +78,23 @@ class IKConfig:
     ``[v; omega] = J dq`` allowed along the path."""
 
     solver: Literal["daqp", "quadprog"]
-    position_tolerance: Annotated[float, Unit("m")]
-    orientation_tolerance: Annotated[float, Unit("rad")]
+    position_tolerance: Annotated[Positive, Unit("m")]
+    orientation_tolerance: Annotated[Positive, Unit("rad")]
     max_iterations: int
     max_iterations_first: int
-    position_cost: Annotated[float, Unit("1/m")]
-    orientation_cost: Annotated[float, Unit("1/rad")]
-    damping: Annotated[float, Unit("1")]
+    position_cost: Annotated[Positive, Unit("1/m")]
+    orientation_cost: Annotated[Positive, Unit("1/rad")]
+    damping: Annotated[NonNegative, Unit("1")]
     initial_guess_deg: Annotated[Vec6, Unit("deg")] | None
     spectral_samples: int
-    min_singular_value: Annotated[float, Unit("m")]
+    min_singular_value: Annotated[NonNegative, Unit("m")]
 
     def __post_init__(self):
-        v.positive("position_tolerance.value", self.position_tolerance)
-        v.positive("orientation_tolerance.value", self.orientation_tolerance)
         for name in ("max_iterations", "max_iterations_first"):
             if getattr(self, name) < 1:
                 raise ConfigError(name, getattr(self, name), "an integer >= 1")
-        v.positive("position_cost.value", self.position_cost)
-        v.positive("orientation_cost.value", self.orientation_cost)
-        v.positive("damping.value", self.damping, strict=False)
         if self.spectral_samples < 32 or self.spectral_samples % 2:
             raise ConfigError("spectral_samples", self.spectral_samples, "an even integer >= 32")
-        v.positive("min_singular_value.value", self.min_singular_value, strict=False)
 
     @property
     def initial_guess(self) -> np.ndarray | None:
@@ -152,23 +140,23 @@ class IdentificationConfig:
     q0_deg: Annotated[Vec6, Unit("deg")]
     slopes: Annotated[tuple[Vec6, ...], Unit("rad/s^2")]
     report_average: Annotated[Vec6, Unit("kg m^2")]
-    measure_time: Annotated[float, Unit("s")]
-    measure_window: Annotated[float, Unit("s")]
-    fit_duration: Annotated[float, Unit("s")]
-    drive_bandwidth: Annotated[float, Unit("Hz")]
-    drive_damping: Annotated[float, Unit("1")]
+    measure_time: Annotated[Positive, Unit("s")]
+    measure_window: Annotated[Positive, Unit("s")]
+    fit_duration: Annotated[Positive, Unit("s")]
+    drive_bandwidth: Annotated[Positive, Unit("Hz")]
+    drive_damping: Annotated[Positive, Unit("1")]
     hold_samples: int
-    hold_time: Annotated[float, Unit("s")]
-    hold_read_window: Annotated[float, Unit("s")]
-    hold_integral_bandwidth: Annotated[float, Unit("Hz")]
+    hold_time: Annotated[Positive, Unit("s")]
+    hold_read_window: Annotated[Positive, Unit("s")]
+    hold_integral_bandwidth: Annotated[Positive, Unit("Hz")]
     hold_start: Literal["model", "unloaded"]
-    stiffness_loop_time: Annotated[float, Unit("s")]
-    stiffness_dwell_time: Annotated[float, Unit("s")]
-    stiffness_output_inertia: Annotated[float, Unit("kg m^2")]
-    lost_motion_torque: Annotated[float, Unit("1")]
-    transmission_turn_time: Annotated[float, Unit("s")]
-    transmission_ramp_time: Annotated[float, Unit("s")]
-    transmission_output_inertia: Annotated[float, Unit("kg m^2")]
+    stiffness_loop_time: Annotated[Positive, Unit("s")]
+    stiffness_dwell_time: Annotated[Positive, Unit("s")]
+    stiffness_output_inertia: Annotated[Positive, Unit("kg m^2")]
+    lost_motion_torque: Annotated[Positive, Unit("1")]
+    transmission_turn_time: Annotated[Positive, Unit("s")]
+    transmission_ramp_time: Annotated[Positive, Unit("s")]
+    transmission_output_inertia: Annotated[Positive, Unit("kg m^2")]
     inertia_source: Literal["protocol_average", "least_squares", "model"] = "protocol_average"
     gravity_source: Literal["measured", "model"] = "measured"
 
@@ -178,13 +166,6 @@ class IdentificationConfig:
         for e, row in enumerate(self.slopes):
             if all(a == 0 for a in row):
                 raise ConfigError(f"slopes.value[{e}]", row, "a combination with a non-zero slope")
-        for name in ("measure_time", "measure_window", "fit_duration", "drive_bandwidth",
-                     "drive_damping", "hold_time", "hold_read_window",
-                     "hold_integral_bandwidth", "stiffness_loop_time", "stiffness_dwell_time",
-                     "stiffness_output_inertia", "lost_motion_torque",
-                     "transmission_turn_time", "transmission_ramp_time",
-                     "transmission_output_inertia"):
-            v.positive(f"{name}.value", getattr(self, name))
         if self.measure_window > self.measure_time:
             raise ConfigError("measure_window.value", self.measure_window,
                               f"a window <= measure_time = {self.measure_time} s")
@@ -225,11 +206,11 @@ class SensorsConfig:
 
     motor_counts_per_turn: Annotated[Union[int, None], Unit("1/rev")]
     output_counts_per_turn: Annotated[Union[int, None], Unit("1/rev")]
-    motor_noise_std: Annotated[float, Unit("rad")]
-    output_noise_std: Annotated[float, Unit("rad")]
+    motor_noise_std: Annotated[NonNegative, Unit("rad")]
+    output_noise_std: Annotated[NonNegative, Unit("rad")]
     estimator: Literal["exact", "kalman"]
-    process_noise_motor_torque: Annotated[Vec6, Unit("Nm")]
-    process_noise_link_torque: Annotated[Vec6, Unit("Nm")]
+    process_noise_motor_torque: Annotated[PositiveVec6, Unit("Nm")]
+    process_noise_link_torque: Annotated[PositiveVec6, Unit("Nm")]
     seed: int = 0
     #: name of the preset these values came from ('' for a mapping)
     preset: str = ""
@@ -239,11 +220,6 @@ class SensorsConfig:
             n = getattr(self, name)
             if n is not None and n < 2:
                 raise ConfigError(f"{name}.value", n, "null (no quantisation) or an integer >= 2")
-        v.positive("motor_noise_std.value", self.motor_noise_std, strict=False)
-        v.positive("output_noise_std.value", self.output_noise_std, strict=False)
-        for name in ("process_noise_motor_torque", "process_noise_link_torque"):
-            for i, x in enumerate(getattr(self, name)):
-                v.positive(f"{name}.value[{i}]", x)
         if self.seed < 0:
             raise ConfigError("seed", self.seed, "an integer >= 0")
         if self.estimator == "exact" and not self.ideal:
@@ -343,11 +319,12 @@ class ControlConfig:
     feedforward: Literal["report", "inverse_dynamics"]
     torsion: Literal["auto", "linear", "nonlinear"]
     friction_compensation: Union[Literal["auto"], bool]
-    friction_smoothing_speed: Annotated[float, Unit("rad/s")]
+    friction_smoothing_speed: Annotated[Positive, Unit("rad/s")]
     hold: Literal["average", "sample"]
     feedback: bool
-    lqr_q: Annotated[tuple[Vec4, Vec4, Vec4, Vec4, Vec4, Vec4], Unit("1")]
-    lqr_r: Annotated[Vec6, Unit("1")]
+    lqr_q: Annotated[tuple[NonNegativeVec4, NonNegativeVec4, NonNegativeVec4, NonNegativeVec4,
+                           NonNegativeVec4, NonNegativeVec4], Unit("1")]
+    lqr_r: Annotated[PositiveVec6, Unit("1")]
     link_feedback: tuple[bool, bool, bool, bool, bool, bool]
     check_points: int
     stability_check: Literal["error", "warn", "ignore"]
@@ -356,7 +333,7 @@ class ControlConfig:
     sensors: Union[SensorsConfig, str] = "ideal"
     delay_samples: int = 0
     torque_limits: bool = True
-    current_loop_bandwidth: Annotated[Union[float, None], Unit("Hz")] = None
+    current_loop_bandwidth: Annotated[Union[Positive, None], Unit("Hz")] = None
     compensate: CompensationConfig = CompensationConfig()
 
     def __post_init__(self):
@@ -364,15 +341,7 @@ class ControlConfig:
             object.__setattr__(self, "sensors", sensor_preset(self.sensors))
         if not 0 <= self.delay_samples <= 10:
             raise ConfigError("delay_samples", self.delay_samples, "an integer 0..10 [periods]")
-        if self.current_loop_bandwidth is not None:
-            v.positive("current_loop_bandwidth.value", self.current_loop_bandwidth)
         # ---- end ----
-        v.positive("friction_smoothing_speed.value", self.friction_smoothing_speed)
-        for i, row in enumerate(self.lqr_q):
-            for j, x in enumerate(row):
-                v.positive(f"lqr_q.value[{i}][{j}]", x, strict=False)
-        for i, x in enumerate(self.lqr_r):
-            v.positive(f"lqr_r.value[{i}]", x)
         if self.check_points < 1:
             raise ConfigError("check_points", self.check_points, "an integer >= 1")
 
@@ -411,13 +380,9 @@ class SimulationConfig:
 
     spring: Literal["native", "callback"]
     initial_state: Literal["reference", "rest"]
-    steady_state_after_laps: Annotated[float, Unit("1")]
-    divergence_error: Annotated[float, Unit("rad")]
+    steady_state_after_laps: Annotated[NonNegative, Unit("1")]
+    divergence_error: Annotated[Positive, Unit("rad")]
     accuracy: Literal["converged", "fast"] = "converged"
-
-    def __post_init__(self):
-        v.positive("steady_state_after_laps.value", self.steady_state_after_laps, strict=False)
-        v.positive("divergence_error.value", self.divergence_error)
 
 
 @section
@@ -439,11 +404,11 @@ class OutputConfig:
     video_fps: int = 30
     video_size_px: tuple[int, int] = (640, 480)
     video_camera: str = "overview"
-    video_speed: float = 1.0
+    video_speed: Positive = 1.0
     video_crf: int = 20
     video_preset: Literal["ultrafast", "superfast", "veryfast", "faster", "fast", "medium",
                           "slow"] = "veryfast"
-    trace_sample: Annotated[float, Unit("s")] = 0.01
+    trace_sample: Annotated[Positive, Unit("s")] = 0.01
 
     def __post_init__(self):
         for name in ("figure_size_px", "video_size_px"):
@@ -457,10 +422,8 @@ class OutputConfig:
             raise ConfigError("figure_dpi", self.figure_dpi, "10..1000 dots per inch")
         if not 1 <= self.video_fps <= 240:
             raise ConfigError("video_fps", self.video_fps, "1..240 frames per second")
-        v.positive("video_speed", self.video_speed)
         if not 0 <= self.video_crf <= 51:
             raise ConfigError("video_crf", self.video_crf, "an H.264 quality 0..51 (lower = better)")
-        v.positive("trace_sample.value", self.trace_sample)
 
 
 @section
