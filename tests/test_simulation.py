@@ -376,7 +376,7 @@ def test_too_short_trajectory_is_a_config_error(tmp_path):
     from ur5_hd.control.design import check_length
 
     check_length(load_scenario(None, ["trajectory.start=abrupt",
-                                      "trajectory.laps=0.003"]).config)
+                                      "trajectory.laps=0.003"]).config.trajectory)
 
 
 def test_steady_state_window_needs_one_lap():

@@ -166,7 +166,7 @@ def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False
     config = sc.config
     out = Path(out) if out is not None else default_out(config)
     check_output_dir(out, overwrite)  # before computing (parent, --overwrite, ur5-hd marker)
-    check_length(config)
+    check_length(config.trajectory)
     inp = inputs(config, use_cache, quiet, start)
     g = inp.gravity_used
     des = design(config, inp.trajectory, inp.J, g.tau_g, tau_g_rates=g.rates,

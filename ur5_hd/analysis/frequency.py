@@ -392,7 +392,7 @@ def analyze(config, inp, *, use_cache: bool = True, quiet: bool = False, time_s:
     from ur5_hd.control.lqr import gain_matrix
 
     cc0 = dataclasses.replace(config.control, delay_samples=0)
-    K_coupled = gain_matrix(design_gains(dataclasses.replace(config, control=cc0), inp.J,
+    K_coupled = gain_matrix(design_gains(config.robot, cc0, config.control_period, inp.J,
                                          use_cache=use_cache))
     k0 = int(np.clip(round(time_s / config.control_period), 0, len(traj.t) - 1))
     pose = np.asarray(traj.q[k0], float)

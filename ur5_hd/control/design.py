@@ -18,7 +18,7 @@ import numpy as np
 
 from ur5_hd import timing
 from ur5_hd.arm import Arm
-from ur5_hd.config import ControlConfig, ScenarioConfig
+from ur5_hd.config import ControlConfig, RobotConfig, ScenarioConfig, TrajectoryConfig
 from ur5_hd.control import estimator as est_mod
 from ur5_hd.control import feedforward as ffm
 from ur5_hd.control import lqr
@@ -98,12 +98,12 @@ def controller_inertias(J_identified, source: str) -> tuple[np.ndarray, str | No
     return used, note
 
 
-def check_length(config: ScenarioConfig) -> None:
-    """Raise :class:`ConfigError` (``trajectory.laps``) when the reference is too short for
-    the feedforward's derivative stencils (``STENCIL_POINTS`` samples)."""
+def check_length(tc: TrajectoryConfig) -> None:
+    """Raise :class:`ConfigError` (``trajectory.laps``) when the reference of the trajectory
+    section ``tc`` is too short for the feedforward's derivative stencils
+    (``STENCIL_POINTS`` samples)."""
     from ur5_hd.trajectory import ramp_time, sample_times
 
-    tc = config.trajectory
     need = ffm.STENCIL_POINTS
     if len(sample_times(tc)) >= need:
         return
@@ -115,28 +115,28 @@ def check_length(config: ScenarioConfig) -> None:
                       f"{tc.sample_period:g} s)")
 
 
-def design_gains(config: ScenarioConfig, J, *, use_cache: bool = True) -> tuple:
-    """Per-joint dlqr designs for inertias ``J`` (6,) [kg m^2] (delay-augmented with
+def design_gains(robot: RobotConfig, cc: ControlConfig, period: float, J, *,
+                 use_cache: bool = True) -> tuple:
+    """Per-joint dlqr designs of the control section ``cc`` for the gears of ``robot``, the
+    control ``period`` [s] and inertias ``J`` (6,) [kg m^2] (delay-augmented with
     ``control.delay_samples``); the gains are cached by the model matrices, weights, delay
     and period (python-control is only imported on a miss)."""
     from ur5_hd.cache import cached
     from ur5_hd.config import digest
     from ur5_hd.harmonic_drive import drives
 
-    cc = config.control
-    models = joint_models(drives(config.robot), J)
+    models = joint_models(drives(robot), J)
     delay = [] if not cc.delay_samples else [np.array([cc.delay_samples], float)]
     key = digest(np.array([m.A for m in models]), np.array([m.B for m in models]),
                  np.array(cc.lqr_q), np.array(cc.lqr_r), np.array(cc.link_feedback, float),
-                 np.array([config.control_period]), *delay)
+                 np.array([period]), *delay)
 
     def compute():
-        g = lqr.design(models, cc.lqr_q, cc.lqr_r, config.control_period, cc.link_feedback,
-                       cc.delay_samples)
+        g = lqr.design(models, cc.lqr_q, cc.lqr_r, period, cc.link_feedback, cc.delay_samples)
         return {"K": lqr.gain_matrix(g)}
 
     arrays, _ = cached("lqr", key, compute, enabled=use_cache)
-    return tuple(lqr.analyse(m, k, config.control_period) for m, k in zip(models, arrays["K"]))
+    return tuple(lqr.analyse(m, k, period) for m, k in zip(models, arrays["K"]))
 
 
 def coupled_problems(c: lqr.CoupledCheck, lossless: bool = False) -> list[str]:
@@ -215,10 +215,10 @@ def design(config: ScenarioConfig, trajectory, J, tau_g, *, tau_g_rates=None, in
                      smoothing_speed=cc.friction_smoothing_speed, hold=cc.hold,
                      compensation=(comp := gear_compensation(cc, robot.effects, arm.drives,
                                                              transmission_maps)))
-    gains = design_gains(config, J, use_cache=use_cache)
+    gains = design_gains(robot, cc, config.control_period, J, use_cache=use_cache)
     K = lqr.gain_matrix(gains) * (1.0 if cc.feedback else 0.0)
     # ---- sensors / estimator / delay: the coupled check closes the loop with the whole law
-    ests = sensor_estimators(config, J)
+    ests = sensor_estimators(robot, cc, config.control_period, J)
     if ests is not None or cc.delay_samples:
         laws = [est_mod.joint_law(K[i], None if ests is None else ests[i], cc.delay_samples)
                 for i in range(len(K))]
@@ -259,16 +259,17 @@ def design(config: ScenarioConfig, trajectory, J, tau_g, *, tau_g_rates=None, in
                   coupled, nsub, inertia, gravity, ests, cc.delay_samples, gate)
 
 
-def sensor_estimators(config: ScenarioConfig, J) -> tuple | None:
-    """The joints' Kalman filters for ``control.sensors`` (None with ``estimator: exact``),
-    designed on section 5's model with the controller's inertias ``J`` (6,) [kg m^2]."""
+def sensor_estimators(robot: RobotConfig, cc: ControlConfig, period: float,
+                      J) -> tuple | None:
+    """The joints' Kalman filters for ``control.sensors`` of the control section ``cc`` (None
+    with ``estimator: exact``), designed on section 5's model of the gears of ``robot`` with
+    the controller's inertias ``J`` (6,) [kg m^2] and the control ``period`` [s]."""
     from ur5_hd.harmonic_drive import drives
 
-    cc = config.control
     if cc.sensors.estimator == "exact":
         return None
-    models = joint_models(drives(config.robot), J)
-    return est_mod.design(models, cc.sensors, config.control_period, cc.link_feedback)
+    models = joint_models(drives(robot), J)
+    return est_mod.design(models, cc.sensors, period, cc.link_feedback)
 
 
 def design_summary(des: Design, J_identified=None) -> dict:

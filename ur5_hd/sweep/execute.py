@@ -39,7 +39,7 @@ def task_prepare(overrides: tuple, scenario: str | None) -> bool:
 
     try:
         config = load_scenario(scenario, list(overrides)).config
-        check_length(config)
+        check_length(config.trajectory)
         inputs(config, True, True)
         return True
     except Exception:  # noqa: BLE001 -- the runs report the failure themselves

@@ -104,7 +104,7 @@ def simulate_metrics(config, *, use_cache: bool = True):
     from ur5_hd.pipeline import inputs
     from ur5_hd.simulation import simulate
 
-    check_length(config)
+    check_length(config.trajectory)
     inp = inputs(config, use_cache, True)
     g = inp.gravity_used
     try:
