@@ -43,11 +43,13 @@ def main() -> None:
     cfg = sc.config
     inp = pipeline.inputs(cfg)
     traj = inp.trajectory
-    des = design(cfg, traj, inp.J, inp.gravity_used.tau_g, tau_g_rates=inp.gravity_used.rates)
+    des = design(cfg, traj, inp.J, inp.gravity_used.tau_g, tau_g_rates=inp.gravity_used.rates,
+                 transmission_maps=inp.transmission_maps)
     if args.compare:
         cfg2 = load_scenario(None, args.overrides + args.compare).config
         des2 = design(cfg2, traj, inp.J, inp.gravity_used.tau_g,
-                      tau_g_rates=inp.gravity_used.rates)
+                      tau_g_rates=inp.gravity_used.rates,
+                      transmission_maps=pipeline.inputs(cfg2).transmission_maps)
     n = len(traj.t)
     loop_t, bare_t, cmp_t = [], [], []
 
