@@ -14,7 +14,8 @@ identification rigs and the controller design both take the step plan from
   ``--set`` overrides, the scenario and its loader);
 * timing, trajectory, metrics -- the physics step plan, the reference ellipse and its
   phase, the tracking figures of a run's arrays;
-* gear -- the harmonic drive's physics (numpy reference, compiled callbacks);
+* gear -- the harmonic drive's physics (numpy reference, its compiled forces and their
+  build);
 * model -- the MJCF builders (and the pose IK on the rigid model);
 * arm -- named state access on a model (modes, the reference's IK);
 * identification | control -- the rigs' experiments | linear models, LQR, estimator,
@@ -43,7 +44,7 @@ LAYERS: tuple[tuple[tuple[str, ...], ...], ...] = (
     (("ur5_hd.config.overrides",),),
     (("ur5_hd.config.scenario", "ur5_hd.config"),),
     (("ur5_hd.timing", "ur5_hd.trajectory", "ur5_hd.metrics"),),
-    (("ur5_hd.harmonic_drive", "ur5_hd.native"),),
+    (("ur5_hd.harmonic_drive", "ur5_hd.native", "ur5_hd.gear"),),
     (("ur5_hd.model", "ur5_hd.pose_ik"),),
     (("ur5_hd.arm", "ur5_hd.modal", "ur5_hd.ik"),),
     (("ur5_hd.identification",), ("ur5_hd.control",)),
