@@ -108,8 +108,7 @@ def test_results_are_physically_consistent(runs, robot):
 
 def test_rerun_from_config_yaml_is_bit_identical(runs, tmp_path):
     p = runs["report"]
-    again = run_folder(load_scenario(p / "config.yaml"), tmp_path / "again", quiet=True,
-                       plots=False)
+    again = run_folder(load_scenario(p / "config.yaml"), tmp_path / "again", quiet=True)
     with np.load(p / "results.npz") as a, np.load(again / "results.npz") as b:
         for k in KEYS:
             assert np.array_equal(a[k], b[k]), k
