@@ -6,7 +6,13 @@ full speed (``start: abrupt``, ``laps: 1``: 2001 samples of 1 ms), solves the sp
 and computes the derivatives; the cache is bypassed. Prints the median of repeated solves,
 the time per sample and the mink iterations per sample.
 
+With ``--laps N1 N2 ...`` it instead times the reference of the scenario (as ``ur5-hd ik``
+solves it: the cache bypassed, the run's full arrays assembled) for each number of laps,
+the repeats interleaved so that a changing machine load affects every length alike, and
+prints each median and their ratio to the first (the set-up must not grow with the run).
+
     /work/venv/bin/python scripts/bench_ik.py [--repeats 7] [--set KEY=VALUE ...]
+    /work/venv/bin/python scripts/bench_ik.py --laps 2 200 [--repeats 7] [--set ...]
 """
 
 from __future__ import annotations
@@ -26,7 +32,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--set", dest="overrides", action="append", default=[])
+    parser.add_argument("--laps", type=float, nargs="+", default=None)
     args = parser.parse_args()
+    if args.laps:
+        return compare_laps(args.laps, args.repeats, args.overrides)
     sc = load_scenario(overrides=["trajectory.start=abrupt", "trajectory.laps=1.0"]
                        + args.overrides)
     cfg = sc.config
@@ -59,6 +68,28 @@ def main() -> None:
     print(f"per sample: {1e3 * med / n:.3f} ms (spectral lap included)")
     print(f"mink iterations per sample: median {np.median(it[1:]):.0f}, max {it[1:].max()}, "
           f"first sample {it[0]}; total {it.sum()} for {len(it)} IK solves")
+
+
+def compare_laps(laps: list[float], repeats: int, overrides: list[str]) -> None:
+    """Median cold solve time of the reference for each number of laps."""
+    configs = [load_scenario(overrides=overrides + [f"trajectory.laps={n:g}"]).config
+               for n in laps]
+    times: list[list[float]] = [[] for _ in laps]
+    for r in range(repeats):
+        for i, cfg in enumerate(configs):
+            t0 = time.perf_counter()
+            traj = ik.solve_trajectory(cfg, use_cache=False)
+            times[i].append(time.perf_counter() - t0)
+            del traj
+        print(f"repeat {r + 1}/{repeats}: " + ", ".join(
+            f"{n:g} laps {ts[-1]:.3f} s" for n, ts in zip(laps, times)), flush=True)
+    base = statistics.median(times[0])
+    for n, cfg, ts in zip(laps, configs, times):
+        med = statistics.median(ts)
+        periodic = "periodic" if ik.lap_layout(cfg.trajectory) else "every sample solved"
+        print(f"{n:g} laps ({len(tr.sample_times(cfg.trajectory))} samples, {periodic}): "
+              f"median {med:.3f} s (min {min(ts):.3f}, max {max(ts):.3f}), "
+              f"{med / base:.3f} x the first")
 
 
 if __name__ == "__main__":

@@ -204,6 +204,10 @@ def test_cache_key_changes_with_every_input():
             new = dataclasses.replace(sub, **{f.name: _perturb(getattr(sub, f.name),
                                                                hints[f.name])})
             key = ik.cache_key(dataclasses.replace(config, **{section: new}))
+            if (section, f.name) == ("trajectory", "laps"):
+                # a periodic reference is cached as its ramp and one lap, whatever its length
+                assert key == base
+                continue
             assert key not in keys, f"{section}.{f.name} does not change the cache key"
             keys.add(key)
     robot = config.robot
@@ -234,13 +238,28 @@ def test_second_solve_reads_the_cache(monkeypatch):
     def boom(*args, **kwargs):
         raise AssertionError("recomputed although cached")
 
-    monkeypatch.setattr(ik, "_compute", boom)
+    monkeypatch.setattr(ik, "solve_full", boom)
+    monkeypatch.setattr(ik, "solve_lap", boom)
     second = ik.solve_trajectory(config)
     for a, b in zip(first, second):
         np.testing.assert_array_equal(a, b)
     other = load_scenario(overrides=SHORT + ["trajectory.height=0.6"]).config
     with pytest.raises(AssertionError, match="recomputed"):
         ik.solve_trajectory(other)
+
+
+def test_periodic_runs_of_any_length_share_one_cache_entry(monkeypatch, default):
+    """The default run's lap is solved once; a longer run reads it and repeats the shorter
+    run's samples lap after lap."""
+    sc, traj = default
+    ik.solve_trajectory(sc.config)
+    monkeypatch.setattr(ik, "solve_lap", lambda *a, **k: pytest.fail("lap solved again"))
+    longer = ik.solve_trajectory(load_scenario(overrides=["trajectory.laps=5"]).config)
+    lay = ik.lap_layout(sc.config.trajectory)
+    n = len(traj.t)
+    assert len(longer.t) == n + 3 * lay.length
+    np.testing.assert_array_equal(longer.q[:n], traj.q)
+    np.testing.assert_array_equal(longer.d4q[n - 1 + lay.length], traj.d4q[n - 1])
 
 
 def test_write_and_load(tmp_path, abrupt):

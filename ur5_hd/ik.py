@@ -27,13 +27,26 @@ the home configuration. Here:
       d3q = Q''' phi1^3 + 3 Q'' phi1 phi2 + Q' phi3
       d4q = Q'''' phi1^4 + 6 Q''' phi1^2 phi2 + Q'' (3 phi2^2 + 4 phi1 phi3) + Q' phi4
 
+* **One lap, reused**: after the ramp the phase advances by the same step every sample, so
+  when a lap is a whole number L of samples (:func:`lap_layout`) sample ``s + j + m L`` (s the
+  first sample at speed) has the phase of sample ``s + j`` plus ``2 pi m``. Only the ramp and
+  the first lap are solved (:func:`solve_lap`); the sample one lap after the lap's start is
+  solved as well, must land on the lap's first solution up to whole turns, and is dropped, so
+  the lap ends one sample before its start repeats and the joint angles are continuous
+  across laps. Every later sample is the lap's (:func:`expand`): the same derivatives, the
+  joint angles plus ``2 pi m`` times the whole turns per lap. A run without such a layout
+  (a lap of a fractional number of samples, or no sample past the first lap) is solved
+  sample by sample (:func:`solve_full`, which also checks the reuse in the tests).
+
 Results are cached (:mod:`ur5_hd.cache`) by a digest of the trajectory and ik sections and
-the robot's kinematics and limits. The ``ur5-hd ik`` command is :mod:`ur5_hd.commands.ik`, its
+the robot's kinematics and limits; a periodic reference is stored as its ramp and one lap,
+without ``trajectory.laps`` in the key, so runs of any length share one entry. The ``ur5-hd ik`` command is :mod:`ur5_hd.commands.ik`, its
 printed check :mod:`ur5_hd.outputs.text`.
 """
 
 from __future__ import annotations
 
+from decimal import Decimal, localcontext
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -41,7 +54,7 @@ import numpy as np
 
 from ur5_hd import trajectory as tr
 from ur5_hd.cache import cached
-from ur5_hd.config import N_JOINTS, ScenarioConfig, digest
+from ur5_hd.config import N_JOINTS, ScenarioConfig, TrajectoryConfig, digest, to_mapping
 from ur5_hd.errors import TrajectoryError
 from ur5_hd.io import atomic_savez
 from ur5_hd.progress import Progress, say
@@ -63,6 +76,14 @@ TRAJECTORY_KEYS = ("t", "q", "dq", "ddq", "d3q", "d4q", "pos_des", "rot_des")
 #: above it lies in the lower half of the band [1].
 SPECTRAL_NOISE_FACTOR = 10.0
 MAX_SPECTRAL_SAMPLES = 8192
+#: A lap is reused only if that shifts the phase by less than this over the run [rad]: the
+#: full solve's own rounding of the phase at an hour of simulated time is of this order.
+PERIODIC_PHASE_TOLERANCE = 1e-11
+#: 2 pi to more digits than a double holds (the shift per lap is evaluated exactly).
+TWO_PI = Decimal("6.2831853071795864769252867665590057683943387987502")
+#: The IK one lap after the lap's first sample must return to it up to whole turns [rad]
+#: (a branch check, as MAX_JUMP: another branch is tens of degrees away).
+CLOSING_TOLERANCE = 1e-6
 
 
 def _first_unreachable(t: float | None, phi: float, pos: np.ndarray, s: IKSample,
@@ -197,13 +218,53 @@ def chain_rule(dQ: list[np.ndarray], ph: tr.Phase) -> tuple[np.ndarray, ...]:
     return dq, ddq, d3q, d4q
 
 
+class LapLayout(NamedTuple):
+    """Where the reference repeats: sample ``start + j + m * length`` (0 <= j < length,
+    m >= 0) is sample ``start + j`` one phase of 2 pi * m later."""
+
+    count: int    #: samples of the run
+    start: int    #: first sample at speed (the first with t >= the ramp time)
+    length: int   #: samples per lap
+    period: float  #: sample period [s]
+
+
+def lap_layout(cfg: TrajectoryConfig) -> LapLayout | None:
+    """The periodic structure of the run's samples, or None when there is nothing to reuse:
+    the run ends within one sample of the first lap at speed, or a lap is not a whole
+    number of samples (reusing it would shift the phase by more than
+    :data:`PERIODIC_PHASE_TOLERANCE` over the run; the shift per lap is
+    ``|angular_velocity * length * sample_period - 2 pi|``, evaluated exactly)."""
+    n = tr.sample_count(cfg)
+    dt, w = cfg.sample_period, cfg.angular_velocity
+    length = int(round(2 * np.pi / (w * dt)))
+    T = tr.ramp_time(cfg)
+    start = int(np.ceil(T / dt))              # the first k with k * dt >= T, as tr.phase
+    while start > 0 and (start - 1) * dt >= T:
+        start -= 1
+    while start * dt < T:
+        start += 1
+    if length < 1 or n <= start + length + 1:
+        return None
+    with localcontext() as ctx:
+        ctx.prec = 50
+        per_lap = abs(Decimal(w) * length * Decimal(dt) - TWO_PI)
+    if float(per_lap) * ((n - 1 - start) // length) > PERIODIC_PHASE_TOLERANCE:
+        return None
+    return LapLayout(n, start, length, dt)
+
+
 def cache_key(config: ScenarioConfig) -> str:
-    """Digest of every input that changes the trajectory."""
+    """Digest of every input that changes the trajectory. A periodic reference
+    (:func:`lap_layout`) is cached as its ramp and one lap, whatever ``trajectory.laps``."""
     robot = config.robot
     guess = config.ik.initial_guess_deg if config.ik.initial_guess_deg is not None \
         else robot.home_deg
-    return digest({"algorithm": ALGORITHM_VERSION}, config.trajectory, config.ik, robot.dh,
-                  robot.limits, {"initial_guess_deg": list(guess)})
+    traj = to_mapping(config.trajectory)
+    periodic = lap_layout(config.trajectory) is not None
+    if periodic:
+        traj.pop("laps")
+    return digest({"algorithm": ALGORITHM_VERSION, "periodic": periodic}, traj, config.ik,
+                  robot.dh, robot.limits, {"initial_guess_deg": list(guess)})
 
 
 def initial_guess(config: ScenarioConfig) -> np.ndarray:
@@ -212,9 +273,13 @@ def initial_guess(config: ScenarioConfig) -> np.ndarray:
     return config.robot.home.copy() if g is None else g
 
 
-def _compute(config: ScenarioConfig, quiet: bool) -> dict[str, np.ndarray]:
+def _solve_samples(config: ScenarioConfig, count: int | None,
+                   quiet: bool) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+    """IK and exact derivatives of the first ``count`` samples (all: None), warm started
+    from the initial guess. Returns the arrays (without ``rot_des``), the smallest singular
+    value of the flange Jacobian per sample and on the spectral grid."""
     tcfg, icfg, robot = config.trajectory, config.ik, config.robot
-    path = tr.desired_path(tcfg)
+    path = tr.desired_path(tcfg, count)
     from ur5_hd.pose_ik import FlangeIK
 
     ik = FlangeIK(robot, icfg)
@@ -237,11 +302,69 @@ def _compute(config: ScenarioConfig, quiet: bool) -> dict[str, np.ndarray]:
     dQ = [dQ1] + [spectrum.derivative(path.phase.phi, k) for k in (2, 3, 4)]
     dq, ddq, d3q, d4q = chain_rule(dQ, path.phase)
     sigma = np.linalg.svd(jac, compute_uv=False)[:, -1]
-    check_limits(config, path.t, path.pos, q, dq, np.minimum(sigma.min(), sigma_grid.min()),
-                 sigma, sigma_grid)
-    rot = np.broadcast_to(path.rot, (n, 3, 3)).copy()
-    return dict(t=path.t, q=q, dq=dq, ddq=ddq, d3q=d3q, d4q=d4q, pos_des=path.pos,
-                rot_des=rot)
+    arrays = dict(t=path.t, q=q, dq=dq, ddq=ddq, d3q=d3q, d4q=d4q, pos_des=path.pos,
+                  rot=path.rot)
+    return arrays, sigma, sigma_grid
+
+
+def _finish(config: ScenarioConfig, a: dict[str, np.ndarray], sigma: np.ndarray,
+            sigma_grid: np.ndarray) -> dict[str, np.ndarray]:
+    """Check the limits along the whole run and return the trajectory.npz arrays."""
+    check_limits(config, a["t"], a["pos_des"], a["q"], a["dq"],
+                 np.minimum(sigma.min(), sigma_grid.min()), sigma, sigma_grid)
+    rot = np.broadcast_to(a["rot"], (len(a["t"]), 3, 3)).copy()
+    return {**{k: a[k] for k in TRAJECTORY_KEYS[:-1]}, "rot_des": rot}
+
+
+def solve_full(config: ScenarioConfig, quiet: bool = True) -> dict[str, np.ndarray]:
+    """The IK of every sample of the run, lap after lap (no reuse): the reference the
+    periodic solve must equal, and the solve of a run without a :func:`lap_layout`."""
+    a, sigma, sigma_grid = _solve_samples(config, None, quiet)
+    return _finish(config, a, sigma, sigma_grid)
+
+
+def solve_lap(config: ScenarioConfig, layout: LapLayout,
+              quiet: bool = True) -> dict[str, np.ndarray]:
+    """The ramp and the first lap at speed (samples ``0 .. start + length - 1``), the
+    smallest singular values, and ``turns`` (6,): the whole turns each joint makes per lap.
+
+    The sample one lap after the lap's first one (the first of the next lap, its phase 2 pi
+    later) is solved too, warm started like every other sample, and must return to the
+    lap's first solution up to whole turns (within :data:`CLOSING_TOLERANCE`); it is then
+    dropped, so the lap ends one sample before its start repeats and the joint angles are
+    continuous across laps by construction."""
+    m = layout.start + layout.length
+    a, sigma, sigma_grid = _solve_samples(config, m + 1, quiet)
+    q = a["q"]
+    turns = np.round((q[m] - q[layout.start]) / (2 * np.pi))
+    gap = np.abs(q[m] - q[layout.start] - 2 * np.pi * turns).max()
+    if gap > CLOSING_TOLERANCE:
+        raise TrajectoryError(
+            f"the IK does not return to the same branch after one lap (joint jump of "
+            f"{np.rad2deg(gap):.3g} deg at t = {a['t'][m]:.4f} s): the path passes too close "
+            "to a singularity; move trajectory.center")
+    out = {k: a[k][:m] for k in TRAJECTORY_KEYS[:-1]}
+    return {**out, "rot": a["rot"], "turns": turns, "sigma": sigma[:m],
+            "sigma_grid": sigma_grid}
+
+
+def expand(lap: dict[str, np.ndarray], layout: LapLayout, start: int = 0,
+           stop: int | None = None) -> dict[str, np.ndarray]:
+    """Samples ``start .. stop - 1`` (default: the whole run) of the periodic reference
+    from :func:`solve_lap`'s arrays: sample ``s + j + m L`` (s the lap's start, L its length)
+    is the lap's sample ``s + j`` with the joint angles ``2 pi turns m`` further and
+    everything else (derivatives, the desired position, the singular value) equal; ``t``
+    is :func:`ur5_hd.trajectory.sample_times`'. Keys: those of trajectory.npz but
+    ``rot_des`` (the fixed ``rot``), and ``sigma``."""
+    stop = layout.count if stop is None else stop
+    k = np.arange(start, stop)
+    m = np.maximum(k - layout.start, 0) // layout.length
+    src = np.where(k < layout.start, k, layout.start + (k - layout.start) % layout.length)
+    out = {key: lap[key][src] for key in ("dq", "ddq", "d3q", "d4q", "pos_des", "sigma")}
+    out["q"] = lap["q"][src] + 2 * np.pi * m[:, None] * lap["turns"]
+    out["t"] = k * layout.period
+    out["rot"] = lap["rot"]
+    return out
 
 
 def check_limits(config: ScenarioConfig, t, pos, q, dq, sigma_min, sigma, sigma_grid) -> None:
@@ -274,8 +397,16 @@ def solve_trajectory(config: ScenarioConfig, *, use_cache: bool = True,
     """Desired joint trajectory of ``config.trajectory`` (IK + exact derivatives), cached.
 
     Raises TrajectoryError for an unreachable, singular or too fast trajectory."""
-    arrays, hit = cached("trajectory", cache_key(config), lambda: _compute(config, quiet),
-                         enabled=use_cache)
+    key = cache_key(config)
+    layout = lap_layout(config.trajectory)
+    if layout is None:
+        arrays, hit = cached("trajectory", key, lambda: solve_full(config, quiet),
+                             enabled=use_cache)
+    else:
+        lap, hit = cached("trajectory-lap", key, lambda: solve_lap(config, layout, quiet),
+                          enabled=use_cache)
+        a = expand(lap, layout)
+        arrays = _finish(config, a, a["sigma"], lap["sigma_grid"])
     if hit:
         say("ik: read from cache", quiet)
     return JointTrajectory(**{k: arrays[k] for k in TRAJECTORY_KEYS})

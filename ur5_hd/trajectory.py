@@ -87,9 +87,15 @@ def duration(cfg: TrajectoryConfig) -> float:
     return ramp_time(cfg) + cfg.laps * 2 * np.pi / cfg.angular_velocity
 
 
-def sample_times(cfg: TrajectoryConfig) -> np.ndarray:
-    """Sample times ``k * sample_period`` from 0 to :func:`duration` inclusive [s]."""
-    n = int(np.floor(duration(cfg) / cfg.sample_period + 1e-9)) + 1
+def sample_count(cfg: TrajectoryConfig) -> int:
+    """Number of samples from t = 0 to :func:`duration` inclusive."""
+    return int(np.floor(duration(cfg) / cfg.sample_period + 1e-9)) + 1
+
+
+def sample_times(cfg: TrajectoryConfig, count: int | None = None) -> np.ndarray:
+    """Sample times ``k * sample_period`` from 0 to :func:`duration` inclusive [s], or the
+    first ``count`` of them (the same values)."""
+    n = sample_count(cfg) if count is None else count
     return np.arange(n) * cfg.sample_period
 
 
@@ -130,8 +136,8 @@ def orientation(cfg: TrajectoryConfig) -> np.ndarray:
     return rpy_matrix(cfg.orientation_rpy)
 
 
-def desired_path(cfg: TrajectoryConfig) -> DesiredPath:
-    """Sample the desired flange motion at :func:`sample_times`."""
-    t = sample_times(cfg)
+def desired_path(cfg: TrajectoryConfig, count: int | None = None) -> DesiredPath:
+    """Sample the desired flange motion at :func:`sample_times` (the first ``count``)."""
+    t = sample_times(cfg, count)
     ph = phase(cfg, t)
     return DesiredPath(t, ph, ellipse_position(cfg, ph.phi), orientation(cfg))
