@@ -294,7 +294,7 @@ def test_write_gravity_and_cache_key(tmp_path, config):
                                 "tau_hold_measured"}
         assert z["tau_hold_model"].shape == (2, 6)
     other = _trajectory(_poses(2) + 1e-6)
-    assert grav.cache_key(config, traj) != grav.cache_key(config, other)
+    assert grav.cache_key(config, traj.t, traj.q) != grav.cache_key(config, other.t, other.q)
 
 
 # ---- config and CLI ------------------------------------------------------------------------
@@ -396,7 +396,7 @@ def test_cache_key_covers_every_field_but_the_stated_exclusions(config, module):
     """Every identification field changes the key unless listed in KEY_EXCLUDES; so does a
     field added later (a subclass with one more field), the robot and the control period."""
     traj = _trajectory(_poses(2))
-    key = (lambda c: module.cache_key(c, traj)) if module is grav else module.cache_key
+    key = (lambda c: module.cache_key(c, traj.t, traj.q)) if module is grav else module.cache_key
     base = key(config)
     ident = config.identification
     hints = typing.get_type_hints(IdentificationConfig, include_extras=True)

@@ -307,12 +307,17 @@ def _solve_samples(config: ScenarioConfig, count: int | None,
     return arrays, sigma, sigma_grid
 
 
-def _finish(config: ScenarioConfig, a: dict[str, np.ndarray], sigma: np.ndarray,
-            sigma_grid: np.ndarray) -> dict[str, np.ndarray]:
-    """Check the limits along the whole run and return the trajectory.npz arrays."""
+def _check(config: ScenarioConfig, a: dict[str, np.ndarray], sigma: np.ndarray,
+           sigma_grid: np.ndarray) -> None:
+    """:func:`check_limits` on the samples of ``a``."""
     check_limits(config, a["t"], a["pos_des"], a["q"], a["dq"],
                  np.minimum(sigma.min(), sigma_grid.min()), sigma, sigma_grid)
-    rot = np.broadcast_to(a["rot"], (len(a["t"]), 3, 3)).copy()
+
+
+def _finish(a: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The trajectory.npz arrays; ``rot_des`` is a read-only view of the fixed orientation
+    (n, 3, 3), which takes no memory per sample."""
+    rot = np.broadcast_to(a["rot"], (len(a["t"]), 3, 3))
     return {**{k: a[k] for k in TRAJECTORY_KEYS[:-1]}, "rot_des": rot}
 
 
@@ -320,7 +325,8 @@ def solve_full(config: ScenarioConfig, quiet: bool = True) -> dict[str, np.ndarr
     """The IK of every sample of the run, lap after lap (no reuse): the reference the
     periodic solve must equal, and the solve of a run without a :func:`lap_layout`."""
     a, sigma, sigma_grid = _solve_samples(config, None, quiet)
-    return _finish(config, a, sigma, sigma_grid)
+    _check(config, a, sigma, sigma_grid)
+    return _finish(a)
 
 
 def solve_lap(config: ScenarioConfig, layout: LapLayout,
@@ -348,6 +354,16 @@ def solve_lap(config: ScenarioConfig, layout: LapLayout,
             "sigma_grid": sigma_grid}
 
 
+def lap_source(layout: LapLayout, start: int = 0,
+               stop: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """For the run's samples ``start .. stop - 1`` (default: all): the index of the sample
+    among the ramp and first lap that each one repeats, and how many laps later (0 for
+    the ramp and the first lap)."""
+    k = np.arange(start, layout.count if stop is None else stop)
+    m = np.maximum(k - layout.start, 0) // layout.length
+    return np.where(k < layout.start, k, layout.start + (k - layout.start) % layout.length), m
+
+
 def expand(lap: dict[str, np.ndarray], layout: LapLayout, start: int = 0,
            stop: int | None = None) -> dict[str, np.ndarray]:
     """Samples ``start .. stop - 1`` (default: the whole run) of the periodic reference
@@ -356,13 +372,12 @@ def expand(lap: dict[str, np.ndarray], layout: LapLayout, start: int = 0,
     everything else (derivatives, the desired position, the singular value) equal; ``t``
     is :func:`ur5_hd.trajectory.sample_times`'. Keys: those of trajectory.npz but
     ``rot_des`` (the fixed ``rot``), and ``sigma``."""
-    stop = layout.count if stop is None else stop
-    k = np.arange(start, stop)
-    m = np.maximum(k - layout.start, 0) // layout.length
-    src = np.where(k < layout.start, k, layout.start + (k - layout.start) % layout.length)
-    out = {key: lap[key][src] for key in ("dq", "ddq", "d3q", "d4q", "pos_des", "sigma")}
-    out["q"] = lap["q"][src] + 2 * np.pi * m[:, None] * lap["turns"]
-    out["t"] = k * layout.period
+    src, m = lap_source(layout, start, stop)
+    out = {key: np.take(lap[key], src, axis=0)
+           for key in ("q", "dq", "ddq", "d3q", "d4q", "pos_des", "sigma")}
+    if np.any(lap["turns"]):
+        out["q"] += 2 * np.pi * m[:, None] * lap["turns"]
+    out["t"] = np.arange(start, start + len(src)) * layout.period
     out["rot"] = lap["rot"]
     return out
 
@@ -405,8 +420,13 @@ def solve_trajectory(config: ScenarioConfig, *, use_cache: bool = True,
     else:
         lap, hit = cached("trajectory-lap", key, lambda: solve_lap(config, layout, quiet),
                           enabled=use_cache)
+        # every later sample repeats one of the ramp and first lap, and the first sample
+        # beyond a limit is among those; the angles grow only with whole turns per lap
+        _check(config, lap, lap["sigma"], lap["sigma_grid"])
         a = expand(lap, layout)
-        arrays = _finish(config, a, a["sigma"], lap["sigma_grid"])
+        if np.any(lap["turns"]):
+            _check(config, a, a["sigma"], lap["sigma_grid"])
+        arrays = _finish(a)
     if hit:
         say("ik: read from cache", quiet)
     return JointTrajectory(**{k: arrays[k] for k in TRAJECTORY_KEYS})

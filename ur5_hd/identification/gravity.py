@@ -12,7 +12,10 @@ Sign convention (stated once, here and in the README)::
                             plus sign (seed section 5).
 
 Model: ``tau_hold_model`` for every sample of the reference joint trajectory, by MuJoCo's
-inverse dynamics at zero velocity and acceleration (:func:`hold_torque_model`).
+inverse dynamics at zero velocity and acceleration (:func:`hold_torque_model`). A reference
+that repeats its ramp and first lap (:func:`periodic_prefix`) is computed, held and cached
+over those samples only and repeated, so the cost and the cache entry do not grow with
+``trajectory.laps``.
 
 Experiment: for ``hold_samples`` samples of the reference evenly spaced in the path phase
 over one lap (evenly in time for a reference shorter than a lap), the flexible arm (gravity on) is put
@@ -54,7 +57,10 @@ from ur5_hd.model import build_model
 from ur5_hd.progress import Progress
 from ur5_hd.trajectory import Phase, phase
 
-ALGORITHM = "gravity-3"
+ALGORITHM = "gravity-4"
+#: A reference repeats its first lap when its joint angles equal the lap's, up to whole
+#: turns, within this [rad] (the periodic reference of ur5_hd.ik repeats it exactly).
+PERIODIC_TOLERANCE = 1e-12
 #: identification fields the gravity result provably does not depend on (the inertia
 #: experiment's settings and the choice of J_i; tests/test_identification.py checks the
 #: result is unchanged when they change); every other field is in the key
@@ -140,35 +146,59 @@ def hold_pose(arm: Arm, config: ScenarioConfig, q_ref: np.ndarray, tau_guess: np
     return acc / n_read
 
 
-def measured_indices(phi: np.ndarray, count: int) -> np.ndarray:
+def measured_indices(phi: np.ndarray, count: int, covers_lap: bool | None = None) -> np.ndarray:
     """Indices of ``count`` samples of the reference: evenly spaced in the path phase ``phi``
     [rad] over the first lap when the reference covers one (the controller's gravity is a
     fit over the phase, so the poses must cover the lap however many laps the run has;
     samples evenly spaced in time can leave half the ellipse unmeasured), else evenly
-    spaced in time (first and last sample included)."""
+    spaced in time (first and last sample included). ``covers_lap`` says whether the whole
+    reference covers a lap when ``phi`` is only its beginning (None: ``phi`` is all of it)."""
     phi = np.asarray(phi, dtype=float)
     n = len(phi)
     rel = np.abs(phi - phi[0])                    # non-decreasing along the reference
-    if rel[-1] < 2 * np.pi:
+    if not (rel[-1] >= 2 * np.pi if covers_lap is None else covers_lap):
         return np.unique(np.linspace(0, n - 1, min(count, n)).round().astype(int))
     targets = 2 * np.pi * np.arange(count) / count
     return np.unique(np.searchsorted(rel, targets, side="left").clip(0, n - 1))
 
 
-def cache_key(config: ScenarioConfig, trajectory) -> str:
+def cache_key(config: ScenarioConfig, t: np.ndarray, q: np.ndarray,
+              periodic: bool = False) -> str:
     """Digest of every input of the gravity result: the whole robot config, the control
-    period [s], the identification section but :data:`KEY_EXCLUDES`, and the trajectory's
-    t [s] and q [rad] arrays."""
+    period [s], the identification section but :data:`KEY_EXCLUDES`, and the reference's
+    t [s] and q [rad] arrays (of a periodic reference the ramp and first lap that
+    determine it, :func:`periodic_prefix`)."""
     return digest(ALGORITHM, config.robot, config.control_period,
                   rig.key_fields(config.identification, KEY_EXCLUDES),
-                  np.asarray(trajectory.t), np.asarray(trajectory.q))
+                  {"periodic": periodic}, np.asarray(t), np.asarray(q))
 
 
-def _compute(config: ScenarioConfig, trajectory, quiet: bool) -> dict[str, np.ndarray]:
-    t = np.asarray(trajectory.t, dtype=float)
-    q = np.asarray(trajectory.q, dtype=float)
+def periodic_prefix(config: ScenarioConfig, t: np.ndarray, q: np.ndarray):
+    """The :class:`ur5_hd.ik.LapLayout` of a reference that repeats its ramp and first lap
+    (:func:`ur5_hd.ik.lap_layout`: its sample times, and joint angles equal to the lap's up
+    to whole turns, within :data:`PERIODIC_TOLERANCE`), else None. G(q) is 2 pi
+    periodic in every joint angle, so the hold torques of such a reference are those of
+    its ramp and first lap, and so are the held poses (they lie within the first lap of
+    phase)."""
+    from ur5_hd import ik
+
+    lay = ik.lap_layout(config.trajectory)
+    if lay is None or len(t) != lay.count or not np.array_equal(
+            t, np.arange(lay.count) * lay.period):
+        return None
+    s, L = lay.start, lay.length
+    for m in range(1, (lay.count - s + L - 1) // L):          # lap by lap: no n-sized temporaries
+        d = q[s + m * L:s + (m + 1) * L] - q[s:s + min(L, lay.count - s - m * L)]
+        if np.abs(d - 2 * np.pi * np.round(d / (2 * np.pi))).max() > PERIODIC_TOLERANCE:
+            return None
+    return lay
+
+
+def _compute(config: ScenarioConfig, t: np.ndarray, q: np.ndarray, quiet: bool,
+             covers_lap: bool | None = None) -> dict[str, np.ndarray]:
     tau_model = hold_torque_model(config.robot, q)
-    idx = measured_indices(phase(config.trajectory, t).phi, config.identification.hold_samples)
+    idx = measured_indices(phase(config.trajectory, t).phi, config.identification.hold_samples,
+                           covers_lap)
     arm = rig.make_rig(config.robot, gravity=True)
     bar = Progress("identify gravity", len(idx), quiet=quiet)
     measured = np.empty((len(idx), N_JOINTS))
@@ -180,8 +210,7 @@ def _compute(config: ScenarioConfig, trajectory, quiet: bool) -> dict[str, np.nd
                                 f"reference pose at t = {t[i]:g} s)")
         bar.update(j + 1)
     bar.done()
-    return {"t": t, "q_ref": q, "tau_hold_model": tau_model, "t_measured": t[idx],
-            "tau_hold_measured": measured}
+    return {"tau_hold_model": tau_model, "t_measured": t[idx], "tau_hold_measured": measured}
 
 
 def identify_gravity(config: ScenarioConfig, trajectory, *, use_cache: bool = True,
@@ -189,10 +218,23 @@ def identify_gravity(config: ScenarioConfig, trajectory, *, use_cache: bool = Tr
     """Hold torques along ``trajectory`` (a :class:`ur5_hd.ik.JointTrajectory` or anything
     with ``t`` [s] (n,) and ``q`` [rad] (n, 6)): the model's for every sample and the
     experiment's for ``identification.hold_samples`` of them."""
+    from ur5_hd import ik
+
     config = rig.at_converged_step(config)
-    arrays, _ = cached("gravity", cache_key(config, trajectory),
-                       lambda: _compute(config, trajectory, quiet), enabled=use_cache)
-    return GravityResult(**{k: np.asarray(arrays[k]) for k in GravityResult._fields})
+    t = np.asarray(trajectory.t, dtype=float)
+    q = np.asarray(trajectory.q, dtype=float)
+    lay = periodic_prefix(config, t, q)
+    # a periodic reference: its ramp, first lap and the next lap's first sample (whose
+    # phase completes the lap, as the held poses' spacing needs)
+    p = len(t) if lay is None else lay.start + lay.length + 1
+    arrays, _ = cached("gravity", cache_key(config, t[:p], q[:p], lay is not None),
+                       lambda: _compute(config, t[:p], q[:p], quiet,
+                                        None if lay is None else True), enabled=use_cache)
+    tau = np.asarray(arrays["tau_hold_model"])
+    if lay is not None:
+        tau = np.take(tau, ik.lap_source(lay)[0], axis=0)
+    return GravityResult(t, q, tau, np.asarray(arrays["t_measured"]),
+                         np.asarray(arrays["tau_hold_measured"]))
 
 
 def write_gravity(directory: str | Path, result: GravityResult) -> Path:
