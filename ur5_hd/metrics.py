@@ -8,6 +8,21 @@ gears and the arm: peak flexspline torque per joint vs the datasheet's repeated 
 TR and momentary peak torque TM, peak motor (input) speed vs the maximum input speed, peak
 joint speed vs the UR5 speed limit and peak flexspline torque vs the UR5 joint torque limit;
 every exceeded limit adds a line to ``warnings``.
+
+Growth (``growth``, :func:`growth`): the maxima of each joint's error |q - q_des| [rad], each
+rotor's speed |dq_w| [rad/s] and the workspace position error [mm] per window of
+``W = max(GROWTH_WINDOW_S, one lap)`` seconds, consecutive from t = 0 (the last one may be
+shorter), and over the steady-state window. In the steady state the reference repeats every
+lap, so a bounded response repeats too and its maximum over any window of at least one lap
+is the same wherever the window lies; a growing one's is not. The check compares the last W
+of the run, ``[t_end - W, t_end]``, with the first W of the steady state, ``[start, start +
+W]`` (two windows that do not overlap: the steady state must last at least 2 W, otherwise
+``check`` is null and ``note`` says why): a quantity has grown when its maximum over the
+last window exceeds :data:`GROWTH_RATIO` times the first window's and the increase exceeds
+its floor (:data:`GROWTH_FLOORS`: numerically zero quantities are not compared). Every grown
+quantity is named in ``check.grown`` and adds a line to ``warnings``. This is the check of a
+long run the README describes (per lap, lap 2 against the last lap), computed for any
+length.
 """
 
 from __future__ import annotations
@@ -77,22 +92,111 @@ def limits(results: dict, robot: RobotConfig) -> tuple[dict, list[str]]:
 
 
 def compute(results: dict, robot: RobotConfig,
-            steady_window: tuple[float, float] | None) -> dict:
+            steady_window: tuple[float, float] | None, lap_s: float | None = None) -> dict:
     """All tracking and limit figures of a run. The steady state is the samples with
     ``start <= t <= end`` of ``steady_window`` [s]; ``steady_state`` is None (JSON null)
     when there is no window (None; the caller says why:
-    :func:`steady_state_window`) or it holds no sample."""
+    :func:`steady_state_window`) or it holds no sample. With the lap's duration ``lap_s``
+    [s], the :func:`growth` report too (its warnings join ``warnings``)."""
     t = results["t"]
     out = {"whole_run": tracking(results, np.ones_like(t, dtype=bool)), "steady_state": None}
     if steady_window is not None:
         start, end = steady_window
-        steady = (t >= start - 1e-12) & (t <= end + 1e-12)
+        steady = _between(t, start, end)
         if steady.any():
             out["steady_state"] = tracking(results, steady)
     table, warnings = limits(results, robot)
     out["limits"] = table
+    if lap_s is not None:
+        out["growth"], grown = growth(results, steady_window, lap_s)
+        warnings = warnings + grown
     out["warnings"] = warnings
     return out
+
+
+#: Shortest growth window [s] (a window is at least one lap long).
+GROWTH_WINDOW_S = 10.0
+#: A quantity has grown when its maximum over the last window exceeds this times the first
+#: steady-state window's (a bounded response repeats its maximum; sensor noise moves it by
+#: tens of percent at most)...
+GROWTH_RATIO = 1.5
+#: ...and the increase exceeds this floor (joint error [rad]: below the output encoders'
+#: resolution; rotor speed [rad/s]; position error [mm]).
+GROWTH_FLOORS = {"joint_error_max_rad": 1e-6, "rotor_speed_max_rad_s": 1e-2,
+                 "position_error_max_mm": 1e-3}
+_WHAT = {"joint_error_max_rad": ("joint {i} error", "rad"),
+         "rotor_speed_max_rad_s": ("rotor {i} speed", "rad/s"),
+         "position_error_max_mm": ("workspace position error", "mm")}
+
+
+def _between(t: np.ndarray, start: float, end: float) -> np.ndarray:
+    """Samples with ``start <= t <= end`` [s] (to 1e-12 s: times are sums of periods)."""
+    return (t >= start - 1e-12) & (t <= end + 1e-12)
+
+
+def window_maxima(results: dict, mask: np.ndarray) -> dict:
+    """Maxima over the samples of boolean ``mask``: each joint's |q - q_des| [rad], each
+    rotor's |dq_w| [rad/s] and the workspace position error [mm]."""
+    e = np.abs(results["q"][mask] - results["q_des"][mask]).max(axis=0)
+    w = np.abs(results["dq_w"][mask]).max(axis=0)
+    pos = 1e3 * np.linalg.norm(results["ee_pos"][mask] - results["ee_pos_des"][mask], axis=1)
+    return {"joint_error_max_rad": e.tolist(), "rotor_speed_max_rad_s": w.tolist(),
+            "position_error_max_mm": float(pos.max())}
+
+
+def growth(results: dict, steady_window: tuple[float, float] | None,
+           lap_s: float) -> tuple[dict, list[str]]:
+    """The growth report (module docstring) of a run whose laps last ``lap_s`` [s], and a
+    warning per grown quantity."""
+    t = results["t"]
+    W = max(GROWTH_WINDOW_S, lap_s)
+    t_end = float(t[-1])
+    n_win = max(1, int(np.ceil((t_end - 1e-9) / W)))
+    windows = []
+    for i in range(n_win):
+        a, b = i * W, min((i + 1) * W, t_end)
+        mask = (t >= a - 1e-12) & ((t < b - 1e-12) if i < n_win - 1 else (t <= b + 1e-12))
+        if mask.any():
+            windows.append({"start": a, "end": b, **window_maxima(results, mask)})
+    out = {"window_s": W, "criterion": (
+        f"a quantity has grown when its maximum over the last {W:g} s of the run exceeds "
+        f"{GROWTH_RATIO:g} x its maximum over the first {W:g} s of the steady state and the "
+        "increase exceeds its floor (joint error "
+        f"{GROWTH_FLOORS['joint_error_max_rad']:g} rad, rotor speed "
+        f"{GROWTH_FLOORS['rotor_speed_max_rad_s']:g} rad/s, position error "
+        f"{GROWTH_FLOORS['position_error_max_mm']:g} mm)"),
+        "windows": windows, "steady_state": None, "check": None, "flagged": None}
+    if steady_window is None:
+        out["note"] = "no growth check: the run has no steady-state window"
+        return out, []
+    start, end = steady_window
+    out["steady_state"] = {"start": start, "end": end,
+                           **window_maxima(results, _between(t, start, end))}
+    if end - start < 2 * W - 1e-9:
+        out["note"] = (f"no growth check: the steady state ({end - start:g} s) is shorter than "
+                       f"two windows of {W:g} s")
+        return out, []
+    first = window_maxima(results, _between(t, start, start + W))
+    last = window_maxima(results, _between(t, end - W, end))
+    check = {"first": {"start": start, "end": start + W, **first},
+             "last": {"start": end - W, "end": end, **last}, "ratio": {}, "grown": []}
+    warnings = []
+    for key, floor in GROWTH_FLOORS.items():
+        f, l_ = np.atleast_1d(first[key]), np.atleast_1d(last[key])
+        ratio = np.divide(l_, f, out=np.full_like(l_, np.inf), where=f > 0)
+        grown = (l_ > GROWTH_RATIO * f) & (l_ - f > floor)
+        check["ratio"][key] = ratio.tolist() if isinstance(first[key], list) else float(ratio[0])
+        what, unit = _WHAT[key]
+        for i in np.flatnonzero(grown):
+            name = what.format(i=i + 1)
+            check["grown"].append(name)
+            warnings.append(f"growth: {name} max {l_[i]:.4g} {unit} over t = {end - W:g} .. "
+                            f"{end:g} s against {f[i]:.4g} {unit} over t = {start:g} .. "
+                            f"{start + W:g} s (x {ratio[i]:.3g} > {GROWTH_RATIO:g}): the "
+                            "response is not bounded")
+    out["check"] = check
+    out["flagged"] = bool(check["grown"])
+    return out, warnings
 
 
 def steady_state_start(config: ScenarioConfig) -> float:
@@ -104,6 +208,11 @@ def steady_state_start(config: ScenarioConfig) -> float:
     return ramp_time(tc) + config.simulation.steady_state_after_laps * 2 * np.pi / tc.angular_velocity
 
 
+def lap_duration(config: ScenarioConfig) -> float:
+    """Duration of one lap at speed, 2 pi / ``trajectory.angular_velocity`` [s]."""
+    return 2 * np.pi / config.trajectory.angular_velocity
+
+
 def steady_state_window(config: ScenarioConfig, t_end: float) -> tuple[dict, str | None]:
     """The steady-state window of a run whose last sample is at ``t_end`` [s]: from
     :func:`steady_state_start` to ``t_end``, and it must last at least one lap
@@ -112,7 +221,7 @@ def steady_state_window(config: ScenarioConfig, t_end: float) -> tuple[dict, str
     (``start``/``end`` [s], or None for both when there is no window) and None, or the
     warning that says why there is no window."""
     tc = config.trajectory
-    lap = 2 * np.pi / tc.angular_velocity
+    lap = lap_duration(config)
     start = steady_state_start(config)
     after = config.simulation.steady_state_after_laps
     info = {"start": start, "end": float(t_end),

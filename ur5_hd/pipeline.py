@@ -164,7 +164,8 @@ def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False
     t_end = float(results["t"][-1]) if loop.n else 0.0
     window, why = metrics_mod.steady_state_window(config, t_end)
     m = (metrics_mod.compute(results, config.robot,
-                             None if why else (window["start"], window["end"]))
+                             None if why else (window["start"], window["end"]),
+                             lap_s=metrics_mod.lap_duration(config))
          if loop.n >= 2 else {})
     m = {"status": "complete" if loop.failure is None else "diverged",
          "scenario": config.name,
