@@ -91,3 +91,13 @@ def test_window_is_at_least_one_lap():
     slow = 16.0
     g, _ = metrics.growth(_results(70.0), (20.0, 70.0), slow)
     assert g["window_s"] == slow
+
+
+def test_printed_summary_names_the_grown_quantity():
+    from ur5_hd.outputs.text import format_metrics
+
+    timing = {"loop_wall_s": 1.0, "simulated_s": 61.0, "real_time_factor": 61.0}
+    g, _ = metrics.growth(_results(61.0, grow_joint=4, rate=0.06), (3.0, 61.0), LAP)
+    assert "): joint 5 error; largest ratio" in format_metrics({"growth": g, "timing": timing})
+    g, _ = metrics.growth(_results(5.0), (3.0, 5.0), LAP)
+    assert "growth: no growth check" in format_metrics({"growth": g, "timing": timing})

@@ -210,6 +210,19 @@ def format_metrics(m: dict) -> str:
     if sat and any(sat["time_s"]):
         lines.append("motor torque at its limit [s] per joint: "
                      + " ".join(f"{v:.3g}" for v in sat["time_s"]))
+    gr = m.get("growth")
+    if gr:
+        c = gr["check"]
+        if c is None:
+            lines.append("growth: " + gr["note"])
+        else:
+            r = c["ratio"]
+            lines.append(f"growth (last {gr['window_s']:g} s against the first {gr['window_s']:g} s"
+                         " of the steady state): " + (", ".join(c["grown"]) if c["grown"]
+                                                      else "none")
+                         + f"; largest ratio joint error {max(r['joint_error_max_rad']):.3g}, "
+                         f"rotor speed {max(r['rotor_speed_max_rad_s']):.3g}, position error "
+                         f"{r['position_error_max_mm']:.3g}")
     tm = m["timing"]
     lines.append(f"loop: {tm['loop_wall_s']:.2f} s wall for {tm['simulated_s']:.2f} s simulated "
                  f"(real-time factor {tm['real_time_factor']:.2f})")
