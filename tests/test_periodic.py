@@ -187,3 +187,15 @@ def test_a_reference_that_does_not_repeat_is_computed_sample_by_sample():
     lay = ik.lap_layout(config.trajectory)
     q[lay.start + lay.length:, 0] += 2 * np.pi          # a whole turn is the same pose
     assert grav.periodic_prefix(config, traj.t, q) is not None
+
+
+def test_reference_lap_read_in_pieces_equals_the_whole_run():
+    config = load_scenario(overrides=["trajectory.laps=4.5"]).config
+    whole = ik.solve_trajectory(config)
+    lap, layout = ik.reference_lap(config)
+    edges = [0, 777, 3001, 3002, 6500, layout.count]
+    for a, b in zip(edges[:-1], edges[1:]):
+        part = ik.expand(lap, layout, a, b)
+        for key in ("t", "q", "dq", "ddq", "d3q", "d4q", "pos_des"):
+            np.testing.assert_array_equal(part[key], getattr(whole, key)[a:b])
+    assert ik.reference_lap(load_scenario(overrides=["trajectory.laps=1"]).config) is None

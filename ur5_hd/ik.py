@@ -407,28 +407,44 @@ def check_limits(config: ScenarioConfig, t, pos, q, dq, sigma_min, sigma, sigma_
                               f"{t[k]:.4f} s, beyond +-{lim.position_deg[j]:g} deg")
 
 
-def solve_trajectory(config: ScenarioConfig, *, use_cache: bool = True,
-                     quiet: bool = True) -> JointTrajectory:
-    """Desired joint trajectory of ``config.trajectory`` (IK + exact derivatives), cached.
+def reference_lap(config: ScenarioConfig, *, use_cache: bool = True,
+                  quiet: bool = True) -> tuple[dict[str, np.ndarray], LapLayout] | None:
+    """The checked, cached ramp and first lap of a periodic reference (:func:`solve_lap`)
+    and its :class:`LapLayout`, or None for a run without one. ``expand(lap, layout, start,
+    stop)`` gives any stretch of the run's samples, so a consumer can read a long run in
+    pieces without holding the whole reference.
 
     Raises TrajectoryError for an unreachable, singular or too fast trajectory."""
-    key = cache_key(config)
     layout = lap_layout(config.trajectory)
     if layout is None:
-        arrays, hit = cached("trajectory", key, lambda: solve_full(config, quiet),
-                             enabled=use_cache)
-    else:
-        lap, hit = cached("trajectory-lap", key, lambda: solve_lap(config, layout, quiet),
-                          enabled=use_cache)
-        # every later sample repeats one of the ramp and first lap, and the first sample
-        # beyond a limit is among those; the angles grow only with whole turns per lap
-        _check(config, lap, lap["sigma"], lap["sigma_grid"])
-        a = expand(lap, layout)
-        if np.any(lap["turns"]):
-            _check(config, a, a["sigma"], lap["sigma_grid"])
-        arrays = _finish(a)
+        return None
+    lap, hit = cached("trajectory-lap", cache_key(config),
+                      lambda: solve_lap(config, layout, quiet), enabled=use_cache)
     if hit:
         say("ik: read from cache", quiet)
+    # every later sample repeats one of the ramp and first lap, and the first sample
+    # beyond a limit is among those; the angles grow only with whole turns per lap
+    _check(config, lap, lap["sigma"], lap["sigma_grid"])
+    if np.any(lap["turns"]):
+        a = expand(lap, layout)
+        _check(config, a, a["sigma"], lap["sigma_grid"])
+    return lap, layout
+
+
+def solve_trajectory(config: ScenarioConfig, *, use_cache: bool = True,
+                     quiet: bool = True) -> JointTrajectory:
+    """Desired joint trajectory of ``config.trajectory`` (IK + exact derivatives), cached:
+    the whole run's samples (:func:`reference_lap` expanded, or :func:`solve_full`).
+
+    Raises TrajectoryError for an unreachable, singular or too fast trajectory."""
+    periodic = reference_lap(config, use_cache=use_cache, quiet=quiet)
+    if periodic is None:
+        arrays, hit = cached("trajectory", cache_key(config), lambda: solve_full(config, quiet),
+                             enabled=use_cache)
+        if hit:
+            say("ik: read from cache", quiet)
+    else:
+        arrays = _finish(expand(*periodic))
     return JointTrajectory(**{k: arrays[k] for k in TRAJECTORY_KEYS})
 
 
