@@ -204,10 +204,6 @@ def test_cache_key_changes_with_every_input():
             new = dataclasses.replace(sub, **{f.name: _perturb(getattr(sub, f.name),
                                                                hints[f.name])})
             key = ik.cache_key(dataclasses.replace(config, **{section: new}))
-            if (section, f.name) == ("trajectory", "laps"):
-                # a periodic reference is cached as its ramp and one lap, whatever its length
-                assert key == base
-                continue
             assert key not in keys, f"{section}.{f.name} does not change the cache key"
             keys.add(key)
     robot = config.robot
@@ -225,6 +221,9 @@ def test_cache_key_changes_with_every_input():
         key = ik.cache_key(dataclasses.replace(config, robot=r))
         assert key not in keys
         keys.add(key)
+    # a periodic reference is cached as its solved laps, whatever its length
+    assert ik.cache_key(load_scenario(overrides=["trajectory.laps=3"]).config) == \
+        ik.cache_key(load_scenario(overrides=["trajectory.laps=200"]).config)
     # inputs that do not change the trajectory keep the key (link masses, other sections)
     heavier = dataclasses.replace(robot, links=(dataclasses.replace(
         robot.links[0], mass=robot.links[0].mass + 1.0),) + robot.links[1:])
@@ -249,17 +248,18 @@ def test_second_solve_reads_the_cache(monkeypatch):
 
 
 def test_periodic_runs_of_any_length_share_one_cache_entry(monkeypatch, default):
-    """The default run's lap is solved once; a longer run reads it and repeats the shorter
-    run's samples lap after lap."""
+    """A periodic run's laps are solved once; a longer run reads them, and its solved
+    samples are the default run's (solved sample by sample, the same warm starts)."""
     sc, traj = default
-    ik.solve_trajectory(sc.config)
+    assert ik.lap_layout(sc.config.trajectory) is None
+    ik.solve_trajectory(load_scenario(overrides=["trajectory.laps=3"]).config)
     monkeypatch.setattr(ik, "solve_lap", lambda *a, **k: pytest.fail("lap solved again"))
     longer = ik.solve_trajectory(load_scenario(overrides=["trajectory.laps=5"]).config)
-    lay = ik.lap_layout(sc.config.trajectory)
+    lay = ik.lap_layout(load_scenario(overrides=["trajectory.laps=5"]).config.trajectory)
     n = len(traj.t)
-    assert len(longer.t) == n + 3 * lay.length
-    np.testing.assert_array_equal(longer.q[:n], traj.q)
-    np.testing.assert_array_equal(longer.d4q[n - 1 + lay.length], traj.d4q[n - 1])
+    assert len(longer.t) == n + 3 * lay.length and lay.start + lay.length == n - 1
+    for key in ("q", "d4q"):
+        np.testing.assert_array_equal(getattr(longer, key)[:n - 1], getattr(traj, key)[:n - 1])
 
 
 def test_write_and_load(tmp_path, abrupt):

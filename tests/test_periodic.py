@@ -1,8 +1,8 @@
-"""The periodic reference (ur5_hd.ik.lap_layout, solve_lap, expand): the ramp and one lap
-solved, later laps reused, checked against the full solve of every sample (the lap after
+"""The periodic reference (ur5_hd.ik.lap_layout, solve_lap, expand): the ramp and the first
+laps solved, later laps reuse the last of them, checked against the full solve of every sample (the lap after
 lap IK, ur5_hd.ik.solve_full) and against the sample arithmetic of the phase profile; and
 the gravity identification of such a reference (ur5_hd.identification.gravity
-.periodic_prefix), computed over the ramp and first lap and repeated, against the same
+.periodic_prefix), computed up to the repeated lap and repeated, against the same
 computation over every sample of the run."""
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ def cache_dir(tmp_path_factory):
 
 @pytest.mark.parametrize("overrides", [
     ["trajectory.laps=3.5"],
-    ["trajectory.laps=2.25", "trajectory.start=abrupt", "trajectory.direction=clockwise"],
+    ["trajectory.laps=3.25", "trajectory.start=abrupt", "trajectory.direction=clockwise"],
 ], ids=["smooth", "abrupt-clockwise"])
 def test_periodic_reference_equals_the_full_solve(overrides):
     config = load_scenario(overrides=overrides).config
@@ -61,7 +61,7 @@ def test_lap_layout_matches_the_phase_profile():
         lay = ik.lap_layout(cfg)
         t = tr.sample_times(cfg)
         ramp = t < tr.ramp_time(cfg)
-        assert lay.start == int(ramp.sum()) and not ramp[lay.start:].any()
+        assert lay.start == int(ramp.sum()) + (ik.SOLVED_LAPS - 1) * lay.length
         phi = tr.phase(cfg, t).phi
         k = np.arange(lay.start, lay.count - lay.length)
         assert np.abs(phi[k + lay.length] - phi[k] - 2 * np.pi).max() < 1e-12
@@ -73,8 +73,8 @@ def test_no_reuse_when_a_lap_is_not_a_whole_number_of_samples_or_the_run_is_shor
     cfg = load_scenario(overrides=["trajectory.angular_velocity=3.0",
                                    "trajectory.laps=5"]).config.trajectory
     assert ik.lap_layout(cfg) is None                   # 2094.4 samples per lap
-    short = load_scenario(overrides=["trajectory.laps=1"]).config.trajectory
-    assert ik.lap_layout(short) is None                 # ramp + one lap: nothing to reuse
+    short = load_scenario(overrides=[f"trajectory.laps={ik.SOLVED_LAPS}"]).config.trajectory
+    assert ik.lap_layout(short) is None                 # the solved laps: nothing to reuse
     # the phase shift per lap, evaluated independently with fractions of the doubles
     cfg = load_scenario(overrides=["trajectory.laps=1800"]).config.trajectory
     lay = ik.lap_layout(cfg)
@@ -84,7 +84,7 @@ def test_no_reuse_when_a_lap_is_not_a_whole_number_of_samples_or_the_run_is_shor
 
 
 def test_solve_work_does_not_depend_on_the_number_of_laps(monkeypatch):
-    """The same IK solves for 2 and 60 laps (the set-up is the ramp and one lap)."""
+    """The same IK solves for 2 and 60 laps (the set-up is the ramp and the solved laps)."""
     calls = []
     solve = pose_ik.FlangeIK.solve
 
@@ -155,7 +155,7 @@ def test_periodic_gravity_equals_the_computation_over_every_sample():
 
 
 def test_runs_of_any_length_share_the_experiments(monkeypatch):
-    short = _short_holds(["trajectory.laps=2"])
+    short = _short_holds(["trajectory.laps=3"])
     first = grav.identify_gravity(short, ik.solve_trajectory(short))
     monkeypatch.setattr(grav, "_compute", lambda *a, **k: pytest.fail("held again"))
     longer = _short_holds(["trajectory.laps=6"])
@@ -178,7 +178,7 @@ def test_held_poses_from_the_first_lap_equal_those_from_the_whole_run(start):
 
 
 def test_a_reference_that_does_not_repeat_is_computed_sample_by_sample():
-    config = load_scenario(overrides=["trajectory.laps=2.5"]).config
+    config = load_scenario(overrides=["trajectory.laps=3.5"]).config
     traj = ik.solve_trajectory(config)
     q = traj.q.copy()
     q[-1, 2] += 1e-9                                    # the last sample leaves the lap
@@ -198,4 +198,4 @@ def test_reference_lap_read_in_pieces_equals_the_whole_run():
         part = ik.expand(lap, layout, a, b)
         for key in ("t", "q", "dq", "ddq", "d3q", "d4q", "pos_des"):
             np.testing.assert_array_equal(part[key], getattr(whole, key)[a:b])
-    assert ik.reference_lap(load_scenario(overrides=["trajectory.laps=1"]).config) is None
+    assert ik.reference_lap(load_scenario(overrides=["trajectory.laps=2"]).config) is None

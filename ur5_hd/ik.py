@@ -28,18 +28,19 @@ the home configuration. Here:
       d4q = Q'''' phi1^4 + 6 Q''' phi1^2 phi2 + Q'' (3 phi2^2 + 4 phi1 phi3) + Q' phi4
 
 * **One lap, reused**: after the ramp the phase advances by the same step every sample, so
-  when a lap is a whole number L of samples (:func:`lap_layout`) sample ``s + j + m L`` (s the
-  first sample at speed) has the phase of sample ``s + j`` plus ``2 pi m``. Only the ramp and
-  the first lap are solved (:func:`solve_lap`); the sample one lap after the lap's start is
-  solved as well, must land on the lap's first solution up to whole turns, and is dropped, so
-  the lap ends one sample before its start repeats and the joint angles are continuous
-  across laps. Every later sample is the lap's (:func:`expand`): the same derivatives, the
-  joint angles plus ``2 pi m`` times the whole turns per lap. A run without such a layout
-  (a lap of a fractional number of samples, or no sample past the first lap) is solved
-  sample by sample (:func:`solve_full`, which also checks the reuse in the tests).
+  when a lap is a whole number L of samples (:func:`lap_layout`) sample ``s + j + m L`` has
+  the phase of sample ``s + j`` plus ``2 pi m``. The ramp and the first
+  :data:`SOLVED_LAPS` laps at speed are solved (:func:`solve_lap`), s being the first
+  sample of the last of them; the sample one lap after s is solved as well, must land on
+  s's solution up to whole turns, and is dropped, so the lap ends one sample before its
+  start repeats and the joint angles are continuous across laps. Every later sample is the
+  lap's (:func:`expand`): the same derivatives, the joint angles plus ``2 pi m`` times the
+  whole turns per lap. A run without such a layout (a lap of a fractional number of
+  samples, or a run no longer than the solved laps) is solved sample by sample
+  (:func:`solve_full`, which also checks the reuse in the tests).
 
 Results are cached (:mod:`ur5_hd.cache`) by a digest of the trajectory and ik sections and
-the robot's kinematics and limits; a periodic reference is stored as its ramp and one lap,
+the robot's kinematics and limits; a periodic reference is stored as its solved laps,
 without ``trajectory.laps`` in the key, so runs of any length share one entry. The ``ur5-hd ik`` command is :mod:`ur5_hd.commands.ik`, its
 printed check :mod:`ur5_hd.outputs.text`.
 """
@@ -81,6 +82,10 @@ MAX_SPECTRAL_SAMPLES = 8192
 PERIODIC_PHASE_TOLERANCE = 1e-11
 #: 2 pi to more digits than a double holds (the shift per lap is evaluated exactly).
 TWO_PI = Decimal("6.2831853071795864769252867665590057683943387987502")
+#: Laps at speed solved sample by sample before the last of them is reused. Two: a run of up
+#: to two laps (the default scenario's length) is solved as it always was, so its tracking
+#: figures stay the same bit for bit, and every longer run solves the same samples.
+SOLVED_LAPS = 2
 #: The IK one lap after the lap's first sample must return to it up to whole turns [rad]
 #: (a branch check, as MAX_JUMP: another branch is tens of degrees away).
 CLOSING_TOLERANCE = 1e-6
@@ -223,26 +228,27 @@ class LapLayout(NamedTuple):
     m >= 0) is sample ``start + j`` one phase of 2 pi * m later."""
 
     count: int    #: samples of the run
-    start: int    #: first sample at speed (the first with t >= the ramp time)
+    start: int    #: first sample of the reused lap (:data:`SOLVED_LAPS` - 1 laps after the ramp)
     length: int   #: samples per lap
     period: float  #: sample period [s]
 
 
 def lap_layout(cfg: TrajectoryConfig) -> LapLayout | None:
     """The periodic structure of the run's samples, or None when there is nothing to reuse:
-    the run ends within one sample of the first lap at speed, or a lap is not a whole
-    number of samples (reusing it would shift the phase by more than
+    the run ends within one sample of the end of the :data:`SOLVED_LAPS` laps solved, or a
+    lap is not a whole number of samples (reusing it would shift the phase by more than
     :data:`PERIODIC_PHASE_TOLERANCE` over the run; the shift per lap is
     ``|angular_velocity * length * sample_period - 2 pi|``, evaluated exactly)."""
     n = tr.sample_count(cfg)
     dt, w = cfg.sample_period, cfg.angular_velocity
     length = int(round(2 * np.pi / (w * dt)))
     T = tr.ramp_time(cfg)
-    start = int(np.ceil(T / dt))              # the first k with k * dt >= T, as tr.phase
-    while start > 0 and (start - 1) * dt >= T:
-        start -= 1
-    while start * dt < T:
-        start += 1
+    speed = int(np.ceil(T / dt))              # the first k with k * dt >= T, as tr.phase
+    while speed > 0 and (speed - 1) * dt >= T:
+        speed -= 1
+    while speed * dt < T:
+        speed += 1
+    start = speed + (SOLVED_LAPS - 1) * length
     if length < 1 or n <= start + length + 1:
         return None
     with localcontext() as ctx:
@@ -255,7 +261,7 @@ def lap_layout(cfg: TrajectoryConfig) -> LapLayout | None:
 
 def cache_key(config: ScenarioConfig) -> str:
     """Digest of every input that changes the trajectory. A periodic reference
-    (:func:`lap_layout`) is cached as its ramp and one lap, whatever ``trajectory.laps``."""
+    (:func:`lap_layout`) is cached as its solved laps, whatever ``trajectory.laps``."""
     robot = config.robot
     guess = config.ik.initial_guess_deg if config.ik.initial_guess_deg is not None \
         else robot.home_deg
@@ -331,8 +337,9 @@ def solve_full(config: ScenarioConfig, quiet: bool = True) -> dict[str, np.ndarr
 
 def solve_lap(config: ScenarioConfig, layout: LapLayout,
               quiet: bool = True) -> dict[str, np.ndarray]:
-    """The ramp and the first lap at speed (samples ``0 .. start + length - 1``), the
-    smallest singular values, and ``turns`` (6,): the whole turns each joint makes per lap.
+    """The ramp and the first :data:`SOLVED_LAPS` laps at speed (samples ``0 .. start +
+    length - 1``, the last lap the reused one), the smallest singular values, and ``turns``
+    (6,): the whole turns each joint makes per lap.
 
     The sample one lap after the lap's first one (the first of the next lap, its phase 2 pi
     later) is solved too, warm started like every other sample, and must return to the
@@ -357,8 +364,8 @@ def solve_lap(config: ScenarioConfig, layout: LapLayout,
 def lap_source(layout: LapLayout, start: int = 0,
                stop: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """For the run's samples ``start .. stop - 1`` (default: all): the index of the sample
-    among the ramp and first lap that each one repeats, and how many laps later (0 for
-    the ramp and the first lap)."""
+    solved (the ramp and :data:`SOLVED_LAPS` laps) that each one repeats, and how many laps
+    later (0 for the solved samples)."""
     k = np.arange(start, layout.count if stop is None else stop)
     m = np.maximum(k - layout.start, 0) // layout.length
     return np.where(k < layout.start, k, layout.start + (k - layout.start) % layout.length), m
@@ -409,7 +416,7 @@ def check_limits(config: ScenarioConfig, t, pos, q, dq, sigma_min, sigma, sigma_
 
 def reference_lap(config: ScenarioConfig, *, use_cache: bool = True,
                   quiet: bool = True) -> tuple[dict[str, np.ndarray], LapLayout] | None:
-    """The checked, cached ramp and first lap of a periodic reference (:func:`solve_lap`)
+    """The checked, cached solved samples of a periodic reference (:func:`solve_lap`)
     and its :class:`LapLayout`, or None for a run without one. ``expand(lap, layout, start,
     stop)`` gives any stretch of the run's samples, so a consumer can read a long run in
     pieces without holding the whole reference.
@@ -422,7 +429,7 @@ def reference_lap(config: ScenarioConfig, *, use_cache: bool = True,
                       lambda: solve_lap(config, layout, quiet), enabled=use_cache)
     if hit:
         say("ik: read from cache", quiet)
-    # every later sample repeats one of the ramp and first lap, and the first sample
+    # every later sample repeats one of the solved ones, and the first sample
     # beyond a limit is among those; the angles grow only with whole turns per lap
     _check(config, lap, lap["sigma"], lap["sigma_grid"])
     if np.any(lap["turns"]):

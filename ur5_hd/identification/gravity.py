@@ -13,7 +13,7 @@ Sign convention (stated once, here and in the README)::
 
 Model: ``tau_hold_model`` for every sample of the reference joint trajectory, by MuJoCo's
 inverse dynamics at zero velocity and acceleration (:func:`hold_torque_model`). A reference
-that repeats its ramp and first lap (:func:`periodic_prefix`) is computed, held and cached
+that repeats a lap (:func:`periodic_prefix`) is computed, held and cached
 over those samples only and repeated, so the cost and the cache entry do not grow with
 ``trajectory.laps``.
 
@@ -58,7 +58,7 @@ from ur5_hd.progress import Progress
 from ur5_hd.trajectory import Phase, phase
 
 ALGORITHM = "gravity-4"
-#: A reference repeats its first lap when its joint angles equal the lap's, up to whole
+#: A reference repeats a lap when its joint angles equal the lap's, up to whole
 #: turns, within this [rad] (the periodic reference of ur5_hd.ik repeats it exactly).
 PERIODIC_TOLERANCE = 1e-12
 #: identification fields the gravity result provably does not depend on (the inertia
@@ -166,7 +166,7 @@ def cache_key(config: ScenarioConfig, t: np.ndarray, q: np.ndarray,
               periodic: bool = False) -> str:
     """Digest of every input of the gravity result: the whole robot config, the control
     period [s], the identification section but :data:`KEY_EXCLUDES`, and the reference's
-    t [s] and q [rad] arrays (of a periodic reference the ramp and first lap that
+    t [s] and q [rad] arrays (of a periodic reference the samples up to its repeated lap that
     determine it, :func:`periodic_prefix`)."""
     return digest(ALGORITHM, config.robot, config.control_period,
                   rig.key_fields(config.identification, KEY_EXCLUDES),
@@ -174,12 +174,12 @@ def cache_key(config: ScenarioConfig, t: np.ndarray, q: np.ndarray,
 
 
 def periodic_prefix(config: ScenarioConfig, t: np.ndarray, q: np.ndarray):
-    """The :class:`ur5_hd.ik.LapLayout` of a reference that repeats its ramp and first lap
+    """The :class:`ur5_hd.ik.LapLayout` of a reference that repeats a lap
     (:func:`ur5_hd.ik.lap_layout`: its sample times, and joint angles equal to the lap's up
     to whole turns, within :data:`PERIODIC_TOLERANCE`), else None. G(q) is 2 pi
     periodic in every joint angle, so the hold torques of such a reference are those of
-    its ramp and first lap, and so are the held poses (they lie within the first lap of
-    phase)."""
+    its samples up to the end of the repeated lap, and so are the held poses (they lie
+    within the first lap of phase)."""
     from ur5_hd import ik
 
     lay = ik.lap_layout(config.trajectory)
@@ -224,7 +224,7 @@ def identify_gravity(config: ScenarioConfig, trajectory, *, use_cache: bool = Tr
     t = np.asarray(trajectory.t, dtype=float)
     q = np.asarray(trajectory.q, dtype=float)
     lay = periodic_prefix(config, t, q)
-    # a periodic reference: its ramp, first lap and the next lap's first sample (whose
+    # a periodic reference: up to its repeated lap and the next lap's first sample (whose
     # phase completes the lap, as the held poses' spacing needs)
     p = len(t) if lay is None else lay.start + lay.length + 1
     arrays, _ = cached("gravity", cache_key(config, t[:p], q[:p], lay is not None),
