@@ -75,21 +75,24 @@ def compare_laps(laps: list[float], repeats: int, overrides: list[str]) -> None:
     configs = [load_scenario(overrides=overrides + [f"trajectory.laps={n:g}"]).config
                for n in laps]
     times: list[list[float]] = [[] for _ in laps]
+    cpu: list[list[float]] = [[] for _ in laps]
     for r in range(repeats):
         for i, cfg in enumerate(configs):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             traj = ik.solve_trajectory(cfg, use_cache=False)
             times[i].append(time.perf_counter() - t0)
+            cpu[i].append(time.process_time() - c0)
             del traj
         print(f"repeat {r + 1}/{repeats}: " + ", ".join(
             f"{n:g} laps {ts[-1]:.3f} s" for n, ts in zip(laps, times)), flush=True)
-    base = statistics.median(times[0])
-    for n, cfg, ts in zip(laps, configs, times):
-        med = statistics.median(ts)
+    base, base_cpu = statistics.median(times[0]), statistics.median(cpu[0])
+    for n, cfg, ts, cs in zip(laps, configs, times, cpu):
+        med, med_cpu = statistics.median(ts), statistics.median(cs)
         periodic = "periodic" if ik.lap_layout(cfg.trajectory) else "every sample solved"
         print(f"{n:g} laps ({len(tr.sample_times(cfg.trajectory))} samples, {periodic}): "
-              f"median {med:.3f} s (min {min(ts):.3f}, max {max(ts):.3f}), "
-              f"{med / base:.3f} x the first")
+              f"wall median {med:.3f} s (min {min(ts):.3f}, max {max(ts):.3f}), "
+              f"{med / base:.3f} x the first; CPU median {med_cpu:.3f} s, "
+              f"{med_cpu / base_cpu:.3f} x the first")
 
 
 if __name__ == "__main__":

@@ -101,3 +101,29 @@ def test_printed_summary_names_the_grown_quantity():
     assert "): joint 5 error; largest ratio" in format_metrics({"growth": g, "timing": timing})
     g, _ = metrics.growth(_results(5.0), (3.0, 5.0), LAP)
     assert "growth: no growth check" in format_metrics({"growth": g, "timing": timing})
+
+
+def test_real_run_window_maxima_agree_with_the_run_figures(tmp_path, monkeypatch):
+    """A closed-loop run of 4 laps with one-lap windows: the default gear's response is
+    bounded (not flagged), the windows' maxima are the whole run's and the peak rotor speed
+    of the limits table, and the steady-state maxima are the steady-state section's."""
+    import json
+
+    from ur5_hd.cli import main
+
+    monkeypatch.setattr(metrics, "GROWTH_WINDOW_S", LAP)
+    out = tmp_path / "run"
+    assert main(["simulate", "--no-plots", "--quiet", "--out", str(out),
+                 "--set", "trajectory.laps=4"]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    g = m["growth"]
+    assert g["window_s"] == pytest.approx(LAP) and g["flagged"] is False
+    assert g["check"]["first"]["start"] == m["steady_state_window_s"]["start"]
+    assert g["check"]["last"]["end"] == m["steady_state_window_s"]["end"]
+    err = np.array([w["joint_error_max_rad"] for w in g["windows"]]).max(axis=0)
+    assert err.tolist() == m["whole_run"]["joint_error_rad"]["max"]
+    assert g["steady_state"]["joint_error_max_rad"] == m["steady_state"]["joint_error_rad"]["max"]
+    speed = np.array([w["rotor_speed_max_rad_s"] for w in g["windows"]]).max(axis=0)
+    assert speed.tolist() == m["limits"]["input_speed_peak_rad_s"]
+    assert max(w["position_error_max_mm"] for w in g["windows"]) == \
+        m["whole_run"]["position_error_mm"]["max"]

@@ -37,11 +37,22 @@ def _stats(x: np.ndarray, axis=0) -> dict:
     return {"max": np.abs(x).max(axis=axis).tolist(), "rms": np.sqrt((x**2).mean(axis=axis)).tolist()}
 
 
+def joint_error(results: dict, mask: np.ndarray) -> np.ndarray:
+    """Joint errors ``q - q_des`` [rad] (m, 6) of the samples selected by boolean ``mask``."""
+    return results["q"][mask] - results["q_des"][mask]
+
+
+def position_error_mm(results: dict, mask: np.ndarray) -> np.ndarray:
+    """Workspace position errors ``|ee_pos - ee_pos_des|`` [mm] (m,) of the samples of
+    ``mask``."""
+    return 1e3 * np.linalg.norm(results["ee_pos"][mask] - results["ee_pos_des"][mask], axis=1)
+
+
 def tracking(results: dict, mask: np.ndarray) -> dict:
     """Errors of the samples selected by boolean ``mask`` (joint [rad], position [mm],
     orientation [mrad])."""
-    e = results["q"][mask] - results["q_des"][mask]
-    pos = 1e3 * np.linalg.norm(results["ee_pos"][mask] - results["ee_pos_des"][mask], axis=1)
+    e = joint_error(results, mask)
+    pos = position_error_mm(results, mask)
     ang = 1e3 * rotation_angles(results["ee_rot"][mask], results["ee_rot_des"][mask])
     return {
         "joint_error_rad": _stats(e),
@@ -137,11 +148,10 @@ def _between(t: np.ndarray, start: float, end: float) -> np.ndarray:
 def window_maxima(results: dict, mask: np.ndarray) -> dict:
     """Maxima over the samples of boolean ``mask``: each joint's |q - q_des| [rad], each
     rotor's |dq_w| [rad/s] and the workspace position error [mm]."""
-    e = np.abs(results["q"][mask] - results["q_des"][mask]).max(axis=0)
+    e = np.abs(joint_error(results, mask)).max(axis=0)
     w = np.abs(results["dq_w"][mask]).max(axis=0)
-    pos = 1e3 * np.linalg.norm(results["ee_pos"][mask] - results["ee_pos_des"][mask], axis=1)
     return {"joint_error_max_rad": e.tolist(), "rotor_speed_max_rad_s": w.tolist(),
-            "position_error_max_mm": float(pos.max())}
+            "position_error_max_mm": float(position_error_mm(results, mask).max())}
 
 
 def growth(results: dict, steady_window: tuple[float, float] | None,
