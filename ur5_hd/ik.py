@@ -66,7 +66,7 @@ if TYPE_CHECKING:  # mink is imported only when an IK is solved (ur5_hd.pose_ik)
 
 
 #: Bump when the algorithm changes (part of the cache key).
-ALGORITHM_VERSION = 2
+ALGORITHM_VERSION = 3
 #: A converged sample farther than this from its warm-start prediction is a branch jump [rad]
 #: (IK branches of the UR5 differ by tens of degrees; a warm-start error is far smaller).
 MAX_JUMP = 0.5
@@ -269,7 +269,8 @@ def cache_key(config: ScenarioConfig) -> str:
     periodic = lap_layout(config.trajectory) is not None
     if periodic:
         traj.pop("laps")
-    return digest({"algorithm": ALGORITHM_VERSION, "periodic": periodic}, traj, config.ik,
+    return digest({"algorithm": ALGORITHM_VERSION,
+                   "periodic": SOLVED_LAPS if periodic else False}, traj, config.ik,
                   robot.dh, robot.limits, {"initial_guess_deg": list(guess)})
 
 
