@@ -27,6 +27,106 @@
       <joint stiffness="16000" damping="3.8" />
     </default>
   </default>
+  <extension>
+    <plugin plugin="ur5_hd.harmonic_drive">
+      <instance name="gear1">
+        <config key="motor" value="motor1" />
+        <config key="spring" value="spring1" />
+        <config key="slip" value="slip1" />
+        <config key="curve" value="native" />
+        <config key="ratio" value="100.0" />
+        <config key="K1" value="16000.0" />
+        <config key="K2" value="25000.0" />
+        <config key="K3" value="29000.0" />
+        <config key="T1" value="7.0" />
+        <config key="T2" value="25.0" />
+        <config key="hysteresis_loss" value="7.27220521664304e-05" />
+        <config key="hysteresis_stiffness" value="4000.0" />
+        <config key="transmission_error_input2" value="8.72664625997165e-05" />
+        <config key="transmission_error_output1" value="2.90888208665722e-05" />
+      </instance>
+      <instance name="gear2">
+        <config key="motor" value="motor2" />
+        <config key="spring" value="spring2" />
+        <config key="slip" value="slip2" />
+        <config key="curve" value="native" />
+        <config key="ratio" value="100.0" />
+        <config key="K1" value="16000.0" />
+        <config key="K2" value="25000.0" />
+        <config key="K3" value="29000.0" />
+        <config key="T1" value="7.0" />
+        <config key="T2" value="25.0" />
+        <config key="hysteresis_loss" value="7.27220521664304e-05" />
+        <config key="hysteresis_stiffness" value="4000.0" />
+        <config key="transmission_error_input2" value="8.72664625997165e-05" />
+        <config key="transmission_error_output1" value="2.90888208665722e-05" />
+      </instance>
+      <instance name="gear3">
+        <config key="motor" value="motor3" />
+        <config key="spring" value="spring3" />
+        <config key="slip" value="slip3" />
+        <config key="curve" value="native" />
+        <config key="ratio" value="100.0" />
+        <config key="K1" value="16000.0" />
+        <config key="K2" value="25000.0" />
+        <config key="K3" value="29000.0" />
+        <config key="T1" value="7.0" />
+        <config key="T2" value="25.0" />
+        <config key="hysteresis_loss" value="7.27220521664304e-05" />
+        <config key="hysteresis_stiffness" value="4000.0" />
+        <config key="transmission_error_input2" value="8.72664625997165e-05" />
+        <config key="transmission_error_output1" value="2.90888208665722e-05" />
+      </instance>
+      <instance name="gear4">
+        <config key="motor" value="motor4" />
+        <config key="spring" value="spring4" />
+        <config key="slip" value="slip4" />
+        <config key="curve" value="native" />
+        <config key="ratio" value="100.0" />
+        <config key="K1" value="4700.0" />
+        <config key="K2" value="6100.0" />
+        <config key="K3" value="7100.0" />
+        <config key="T1" value="2.0" />
+        <config key="T2" value="6.9" />
+        <config key="hysteresis_loss" value="0.000116355283466289" />
+        <config key="hysteresis_stiffness" value="1175.0" />
+        <config key="transmission_error_input2" value="0.000130899693899575" />
+        <config key="transmission_error_output1" value="4.36332312998582e-05" />
+      </instance>
+      <instance name="gear5">
+        <config key="motor" value="motor5" />
+        <config key="spring" value="spring5" />
+        <config key="slip" value="slip5" />
+        <config key="curve" value="native" />
+        <config key="ratio" value="100.0" />
+        <config key="K1" value="4700.0" />
+        <config key="K2" value="6100.0" />
+        <config key="K3" value="7100.0" />
+        <config key="T1" value="2.0" />
+        <config key="T2" value="6.9" />
+        <config key="hysteresis_loss" value="0.000116355283466289" />
+        <config key="hysteresis_stiffness" value="1175.0" />
+        <config key="transmission_error_input2" value="0.000130899693899575" />
+        <config key="transmission_error_output1" value="4.36332312998582e-05" />
+      </instance>
+      <instance name="gear6">
+        <config key="motor" value="motor6" />
+        <config key="spring" value="spring6" />
+        <config key="slip" value="slip6" />
+        <config key="curve" value="native" />
+        <config key="ratio" value="100.0" />
+        <config key="K1" value="4700.0" />
+        <config key="K2" value="6100.0" />
+        <config key="K3" value="7100.0" />
+        <config key="T1" value="2.0" />
+        <config key="T2" value="6.9" />
+        <config key="hysteresis_loss" value="0.000116355283466289" />
+        <config key="hysteresis_stiffness" value="1175.0" />
+        <config key="transmission_error_input2" value="0.000130899693899575" />
+        <config key="transmission_error_output1" value="4.36332312998582e-05" />
+      </instance>
+    </plugin>
+  </extension>
   <worldbody>
     <geom name="floor" size="1.5 1.5 0.05" type="plane" rgba="0.92 0.92 0.9 1" />
     <site name="base" size="0.01" group="1" />

@@ -139,7 +139,7 @@ def test_viscous_friction_dissipates_energy_monotonically(robot, variant):
     assert np.all(np.diff(means) < 0)
 
 
-# ---- native spring == exact-curve callback --------------------------------------------------
+# ---- native spring == the plugin's curve --------------------------------------------------
 
 def _torque_program(k: int) -> np.ndarray:
     """Closed motor-torque profile [Nm] for control period k (1 ms): a 5 Hz sine per joint
@@ -150,8 +150,9 @@ def _torque_program(k: int) -> np.ndarray:
 
 @pytest.mark.parametrize("fidelity", ["seed", "full"])
 def test_native_spring_equals_the_callback(robot, variant, fidelity):
-    """Both spring modes give the same motion (with ``full``: with the damping, the
-    hysteresis elements and the transmission error, which both modes share)."""
+    """Both spring realisations (MuJoCo's spring, the plugin's curve) give the same motion
+    (with ``full``: with the damping, the hysteresis elements and the transmission error,
+    which both share)."""
     r = variant(robot, gravity=False, fidelity=fidelity)
     native, callback = make_arm(r, "native"), make_arm(r, "callback")
     assert mujoco.get_mjcb_passive() is None
@@ -172,19 +173,17 @@ def test_native_spring_equals_the_callback(robot, variant, fidelity):
     # zeta 12 % at 1.1 kHz, settles the start's K3 torsion within the first period)
     assert visited[: 6 if fidelity == "seed" else 5].all(), visited
     np.testing.assert_allclose(native.data.qvel, callback.data.qvel, rtol=0, atol=1e-8)
-    assert mujoco.get_mjcb_passive() is None  # step() removed its callback
+    assert mujoco.get_mjcb_passive() is None
 
 
-def test_callback_mode_needs_its_callback(robot, variant):
-    """Sanity of the reference: without the callback the callback-mode arm has no spring."""
+def test_callback_mode_has_no_native_spring(robot, variant):
+    """Sanity of the reference: the callback-mode model has no MuJoCo spring (no joint
+    stiffness, no tendons), and its plugin applies the whole curve."""
     r = variant(robot, gravity=False, fidelity="seed")
     arm = make_arm(r, "callback")
+    assert arm.model.ntendon == 0 and np.all(arm.model.jnt_stiffness == 0)
     s = np.array([c.phi2 for c in arm.curves]) * 2
     arm.set_state(r.home, torsion=s)
-    mujoco.mj_forward(arm.model, arm.data)  # no callback installed
-    assert np.abs(arm.data.qfrc_passive[arm.spring_dof]).max() == 0
-    with arm.stepping():
-        mujoco.mj_forward(arm.model, arm.data)
     np.testing.assert_allclose(-arm.data.qfrc_passive[arm.spring_dof], arm.spring_torque, rtol=1e-14)
 
 
@@ -207,17 +206,3 @@ def test_full_arm_below_breakaway_stays_exactly_at_rest(robot, variant):
     arm.set_motor_torque(tau)
     arm.step(2000)
     assert arm.q_w[2] - N * q0[arm.motor_qpos[2]] > 1e-3
-
-
-def test_nested_callback_arms_keep_each_others_callback(robot, variant):
-    r = variant(robot, gravity=False, fidelity="seed")
-    a, b = make_arm(r, "callback"), make_arm(r, "callback")
-    s = np.array([c.phi2 for c in a.curves]) * 2
-    with a.stepping():
-        b.set_state(r.home, torsion=s)  # installs and removes b's callback inside a's
-        a.set_state(r.home, torsion=-s)
-        np.testing.assert_allclose(-a.data.qfrc_passive[a.spring_dof], a.spring_torque,
-                                   rtol=1e-14)
-        np.testing.assert_allclose(-b.data.qfrc_passive[b.spring_dof], b.spring_torque,
-                                   rtol=1e-14)
-    assert mujoco.get_mjcb_passive() is None

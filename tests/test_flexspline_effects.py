@@ -235,8 +235,7 @@ def test_hysteresis_state_is_in_the_linearisation(robot, variant):
     m, d = arm.model, arm.data
     nx = 2 * m.nv + m.na
     A = np.zeros((nx, nx))
-    with arm.stepping():
-        mujoco.mjd_transitionFD(m, d, 1e-7, True, A, None, None, None)
+    mujoco.mjd_transitionFD(m, d, 1e-7, True, A, None, None, None)
     col = A[:, arm.slip_qpos[5]]  # slider of joint 6 -> everything
     assert np.abs(col[m.nv + arm.spring_dof[5]]) > 0
 
@@ -295,8 +294,7 @@ def test_passive_forces_are_the_gradient_of_the_elastic_energy(robot, variant):
         s = rng.uniform(-1.5, 1.5, 6) * phi2
         arm.set_state(q, torsion=s)
         d.qpos[arm.slip_qpos] += rng.uniform(-3e-4, 3e-4, 6)
-        with arm.stepping():
-            mujoco.mj_forward(m, d)
+        mujoco.mj_forward(m, d)
         f = d.qfrc_passive.copy()
         qpos0 = d.qpos.copy()
         hyst = arm.hysteresis_torque
@@ -332,12 +330,11 @@ def test_energy_is_conserved_with_the_transmission_error(robot, variant):
     M = np.zeros((m.nv, m.nv))
     E = np.empty(n)
     v_prev, U_prev = d.qvel.copy(), arm.spring_energy()
-    with arm.stepping():
-        for k in range(n):
-            mujoco.mj_step(m, d)
-            mujoco.mj_fullM(m, d, M)
-            E[k] = 0.5 * v_prev @ M @ v_prev + U_prev
-            v_prev, U_prev = d.qvel.copy(), arm.spring_energy()
+    for k in range(n):
+        mujoco.mj_step(m, d)
+        mujoco.mj_fullM(m, d, M)
+        E[k] = 0.5 * v_prev @ M @ v_prev + U_prev
+        v_prev, U_prev = d.qvel.copy(), arm.spring_energy()
     w = int(0.1 / m.opt.timestep)
     assert abs(E[-w:].mean() - E[:w].mean()) / E[0] < 1e-3
     assert (E.max() - E.min()) / E[0] < 0.02
@@ -347,14 +344,14 @@ def test_energy_is_conserved_with_the_transmission_error(robot, variant):
 # ---- fidelity -------------------------------------------------------------------------------
 
 def test_seed_fidelity_is_the_lossless_model(robot, variant):
-    """fidelity seed: no slip elements, no flexspline damping, no callback needed; each effect
-    can be switched on its own."""
+    """fidelity seed: no slip elements, no flexspline damping, no gear plugin instance; each
+    effect can be switched on its own."""
     seed = variant(robot, fidelity="seed")
     m = build_model(seed)
     assert (m.nq, m.nv, m.nu, m.ntendon, m.na) == (12, 12, 12, 12, 0)
     arm = Arm(m, seed)
     assert np.all(m.dof_damping[arm.spring_dof] == 0)
-    assert not arm._needs_callback
+    assert m.nplugin == 0
     only_damping = variant(robot, fidelity="seed", damping=True)
     m2 = build_model(only_damping)
     assert m2.nv == 12
@@ -366,29 +363,22 @@ def test_seed_fidelity_is_the_lossless_model(robot, variant):
         Arm(m, robot)  # a seed model with a full robot config
 
 
-def test_the_callback_serves_a_linearised_copy(robot):
-    """Arm.stepping(copy) applies the flexspline forces to a modified copy of the model too
-    (e.g. the friction-free copy a linearisation uses), and restores the previous callback."""
+def test_the_plugin_serves_a_modified_copy(robot):
+    """A modified copy of the model (e.g. the friction-free copy a linearisation uses) has
+    the gear's forces too: at rest, -(T(x) + h) on every torsion."""
     import copy
 
     arm = make_arm(robot)
     arm.set_state(robot.home, torsion=np.full(6, 2e-4))
     mc = copy.deepcopy(arm.model)
+    mc.dof_frictionloss[:] = 0.0
     d = mujoco.MjData(mc)
     d.qpos[:] = arm.data.qpos
-    with arm.stepping():
-        with arm.stepping(mc):
-            mujoco.mj_forward(mc, d)
-        mujoco.mj_forward(arm.model, arm.data)
-        assert mujoco.get_mjcb_passive() is not None
-    assert mujoco.get_mjcb_passive() is None
+    mujoco.mj_forward(mc, d)
     np.testing.assert_array_equal(d.qfrc_passive, arm.data.qfrc_passive)
-    with_cb = d.qfrc_passive.copy()
-    mujoco.mj_forward(mc, d)  # no callback: the native forces only
-    # the callback's part on the torsions is the transmission error's and the element's
-    np.testing.assert_allclose(with_cb[arm.spring_dof] - d.qfrc_passive[arm.spring_dof],
-                               -(arm.spring_torque - arm.spring_torque_of(arm.torsion)),
+    np.testing.assert_allclose(d.qfrc_passive[arm.spring_dof], -arm.spring_torque,
                                rtol=1e-9, atol=1e-12)
+    assert mujoco.get_mjcb_passive() is None
 
 
 def test_flexspline_torques_of_recorded_states_are_the_live_ones(robot):

@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from ur5_hd.arm import Arm
 from ur5_hd.cli import main
 from ur5_hd.config import load_scenario
 from ur5_hd.errors import OutputExistsError, SimulationError
@@ -441,3 +442,44 @@ def test_initial_state_uses_the_real_stiffness_curve(seed_robot):
     np.testing.assert_allclose(arm.torsion[1], 7 / 16000 + 13 / 25000, rtol=1e-9)
     np.testing.assert_allclose(ff.s_des[0, 1], 20.0 / 16000, rtol=1e-12)  # K1-only: unused
     np.testing.assert_allclose(arm.dq_w[1], 100 * (traj.dq[0, 1] + 50.0 / 25000), rtol=1e-6)
+
+
+def test_the_velocity_read_ahead_is_the_positions_central_difference(robot):
+    """Euler advances qvel first and qpos with the new qvel, so the velocity consistent with
+    the positions at step n is their central difference (x[n+1] - x[n-1]) / 2h, the mean of
+    qvel[n] and qvel[n+1]; :func:`velocity_lead` reads qvel + (h/2) qacc of the step just
+    taken, which is O(h^2) from it, while qvel alone is O(h) off."""
+    from ur5_hd.config import load_scenario
+    from ur5_hd.simulation import velocity_lead
+
+    fast = load_scenario(None, ["simulation.accuracy=fast"]).robot
+    h = fast.physics.timestep
+    assert velocity_lead(fast.physics) == pytest.approx(h / 2)
+    assert velocity_lead(load_scenario().robot.physics) == 0.0
+    rk4 = load_scenario(None, ["simulation.accuracy=fast",
+                               "robot.physics.fast_integrator=RK4"]).robot
+    assert velocity_lead(rk4.physics) == 0.0
+    arm = Arm(build_model(fast), fast)
+    arm.set_state(np.array([0.3, -1.2, 1.4, -1.6, -1.5, 0.2]), dq=np.full(6, 0.5))
+    arm.set_motor_torque(np.array([0.05, 0.2, 0.1, 0.02, 0.01, 0.003]))
+    x, v, a = [], [], []
+    for _ in range(400):
+        mujoco.mj_step(arm.model, arm.data)
+        x.append(arm.data.qpos.copy())
+        v.append(arm.data.qvel.copy())
+        a.append(arm.data.qacc.copy())     # of the step just taken
+    x, v, a = map(np.array, (x, v, a))
+    # the integrator's structure: the position advances with the new velocity (hinges:
+    # qpos and dof alike), so qvel is the mean velocity of the step just taken
+    np.testing.assert_allclose((x[1:] - x[:-1]) / h, v[1:], rtol=0, atol=1e-9)
+    central = (x[2:] - x[:-2]) / (2 * h)       # the velocity at steps 1 .. n-2
+    # the read-ahead uses the acceleration of the step just taken, so it is off by the
+    # change of acceleration over a step, far less than the half step itself on the arm's
+    # motion (the motors)
+    read = v[1:-1] + velocity_lead(fast.physics) * a[1:-1]
+    motors = arm.motor_dof
+    raw_err = np.abs(v[1:-1] - central)[:, motors]
+    lead_err = np.abs(read - central)[:, motors]
+    assert raw_err.max() > 1e-4                # the half step is visible ...
+    assert np.sqrt((lead_err ** 2).mean()) < 0.2 * np.sqrt((raw_err ** 2).mean())
+

@@ -12,38 +12,31 @@ converts to the report's variables:
 * spring torque   ``T(x_i) + h_i``, the flexspline torque on link i [Nm] (curve plus
   the hysteresis element's h = k (x - z), z the slider angle ``slip{i}``; h = 0 when off)
 
-Spring modes (see :mod:`ur5_hd.model`):
+Spring realisations (see :mod:`ur5_hd.model`, ``simulation.spring``):
 
 * ``"native"`` (default): the exact K1/K2/K3 curve is MuJoCo's own passive force (joint
-  stiffness K1 plus two dead-band tendon springs per joint), so every step stays in C and
-  costs what a bare ``mj_step`` costs; ``mj_step`` and :meth:`Arm.step` are the same thing.
-* ``"callback"``: the native spring is switched off in this arm's model and the exact curve
-  T(s) is added to ``qfrc_passive`` by a Python passive-force callback on every physics step
-  (:meth:`Arm.step` installs it, or use :meth:`Arm.stepping`
-  around your own ``mj_step`` calls). It is the reference the native mode is tested against.
+  stiffness K1 plus two dead-band tendon springs per joint).
+* ``"callback"``: the model has no native spring and the gear plugin applies the curve T(s)
+  (the reference the native mode is tested against).
 
-With hysteresis or the transmission error on (``robot.effects``, fidelity ``full``) the
-passive-force callback is needed in both modes (:meth:`Arm.step` / :meth:`Arm.stepping`
-install it): it adds the forces of the potential ``E(x) + k (x - z)^2 / 2`` at the true
-torsion ``x = s + e(q_w)`` that the native spring (``E(s)`` on ``spring{i}``) lacks, the
-rotor's share ``-(T(x) + h) N e'(q_w)`` on ``motor{i}``, and the hysteresis slider's dead
-zone ``h - F sat(h / F)`` on ``slip{i}`` (:meth:`Arm.spring_energy` is that potential). It
-reads everything from the ``mjData`` it is called with (``mjd_transitionFD``'s copies
-included). It runs compiled (:mod:`ur5_hd.native`, the same sums in C: a step never enters
-Python) when the library can be built, else in pure-Python floats (faster than numpy on
-six joints); ``UR5_HD_CALLBACKS`` chooses.
+With hysteresis or the transmission error on (``robot.effects``, fidelity ``full``) the gear
+plugin (:mod:`ur5_hd.gear`, instances written into the model by :mod:`ur5_hd.model`) adds the
+forces of the potential ``E(x) + k (x - z)^2 / 2`` at the true torsion ``x = s + e(q_w)`` that
+the native spring (``E(s)`` on ``spring{i}``) lacks, the rotor's share
+``-(T(x) + h) N e'(q_w)`` on ``motor{i}``, and the hysteresis slider's dead zone
+``h - F sat(h / F)`` on ``slip{i}`` (:meth:`Arm.spring_energy` is that potential). It is part
+of the model: plain ``mujoco.mj_step``, ``mj_forward``, ``mjd_transitionFD``, copies of the
+model and of its data, and any number of threads all include it. :class:`Arm` only reads and
+writes state; it does not change the model.
 """
 
 from __future__ import annotations
 
-import contextlib
-import math
 from typing import Literal, NamedTuple
 
 import mujoco
 import numpy as np
 
-from ur5_hd import native
 from ur5_hd.config import N_JOINTS, RobotConfig
 from ur5_hd.errors import ModelError
 from ur5_hd.harmonic_drive import drives
@@ -73,13 +66,13 @@ class Arm:
     and every per-joint array has that length. The model must have been built with
     ``robot``'s flexspline effects (``robot.effects``)."""
 
-    def __init__(self, model: mujoco.MjModel, robot: RobotConfig, spring: SpringMode = "native",
-                 data: mujoco.MjData | None = None):
-        from ur5_hd.errors import ConfigError, ModelError
+    def __init__(self, model: mujoco.MjModel, robot: RobotConfig,
+                 spring: SpringMode | None = None, data: mujoco.MjData | None = None):
+        from ur5_hd.errors import ConfigError
 
-        if spring not in ("native", "callback"):
+        if spring not in (None, "native", "callback"):
             raise ConfigError("spring", spring, "'native' or 'callback'")
-        self.model, self.robot, self.spring_mode = model, robot, spring
+        self.model, self.robot = model, robot
         self.data = data if data is not None else mujoco.MjData(model)
         name = lambda kind, n: mujoco.mj_name2id(model, kind, n)  # noqa: E731
         J = mujoco.mjtObj.mjOBJ_JOINT
@@ -103,12 +96,17 @@ class Arm:
         self.flange_site = name(mujoco.mjtObj.mjOBJ_SITE, "flange")
         self.ratio = np.array([dr.ratio for dr in self.drives])
         self.curves = [dr.curve for dr in self.drives]
-        T = mujoco.mjtObj.mjOBJ_TENDON
-        self.spring_tendons = np.array([[name(T, f"spring{i + 1}_k2"), name(T, f"spring{i + 1}_k3")]
-                                        for i in self.joints])
-        if (self.spring_tendons < 0).any():
-            raise ModelError("the model has no spring{i}_k2/_k3 tendons (the K2/K3 pieces of the "
-                             "stiffness curve): rebuild it with ur5_hd.model (`ur5-hd model`)")
+        native = model.jnt_stiffness[self.spring_joint] > 0
+        if native.any() != native.all():
+            raise ModelError("the model has a native stiffness on some spring{i} joints and not "
+                             "on others: rebuild it with ur5_hd.model (`ur5-hd model`)")
+        #: how the stiffness curve is realised: "native" (MuJoCo's spring) or "callback"
+        #: (the gear plugin's)
+        self.spring_mode = "native" if native.all() else "callback"
+        if spring is not None and spring != self.spring_mode:
+            raise ModelError(f"the model realises the stiffness curve as '{self.spring_mode}' "
+                             f"but '{spring}' was asked for: build it with "
+                             f"ur5_hd.model.build_model(robot, spring='{spring}')")
         #: the flexspline effects this arm simulates (from ``robot``; checked against the model)
         self.effects = robot.effects
         slip = np.array([name(J, f"slip{i + 1}") for i in self.joints])
@@ -124,19 +122,18 @@ class Arm:
         self.slip_dof = model.jnt_dofadr[slip] if self.effects.hysteresis else None
         self.hysteresis_elements = [dr.hysteresis for dr in self.drives]
         self.transmission_errors = [dr.transmission_error for dr in self.drives]
-        self._needs_callback = (spring == "callback" or self.effects.transmission_error
-                                or self.effects.hysteresis)
-        self._cb_joints = self._callback_tables()
-        #: the compiled twin of the passive callback (:mod:`ur5_hd.native`; None: Python)
-        self.native = native.library() if self._needs_callback else None
-        self._native_rows = self._native_table() if self.native is not None else None
-        #: the passive-force callback body, ``_passive(m, d)`` (see :meth:`_make_passive`)
-        self._passive = self._make_passive()
-        self._callback_installed = False
-        if spring == "callback":
-            model.jnt_stiffness[self.spring_joint] = 0.0
-            model.qpos_spring[self.spring_qpos] = 0.0
-            model.tendon_stiffness[self.spring_tendons.ravel()] = 0.0
+        needs = self.spring_mode == "callback" or self.effects.hysteresis \
+            or self.effects.transmission_error
+        if needs:
+            from ur5_hd.gear.plugin import NAME
+
+            instances = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_PLUGIN, p)
+                         for p in range(model.nplugin)}
+            missing = [f"gear{i + 1}" for i in self.joints if f"gear{i + 1}" not in instances]
+            if missing:
+                raise ModelError(f"the model lacks the {NAME} plugin instances {missing} that "
+                                 "the robot config's flexspline effects need: build it with "
+                                 "ur5_hd.model from the same robot config")
 
     # ---- state -----------------------------------------------------------------------
     @property
@@ -255,8 +252,7 @@ class Arm:
             from ur5_hd.errors import ModelError
             raise ModelError("set_state(slip=...) needs the hysteresis elements "
                              "(robot.hd_effects.hysteresis)")
-        with self.stepping():
-            mujoco.mj_forward(self.model, d)
+        mujoco.mj_forward(self.model, d)
 
     def set_motor_torque(self, tau_w) -> None:
         """Motor torques tau_w [Nm, motor side]; the gear multiplies them by N."""
@@ -285,182 +281,9 @@ class Arm:
         x = self.true_torsion
         return np.array([int(c.region(xi)) for c, xi in zip(self.curves, x)])
 
-    def _callback_tables(self) -> list[tuple]:
-        """Per joint, what the passive-force callback needs as plain Python numbers:
-        qpos addresses of theta, s, z and dof addresses of theta, s, z (z: -1 without
-        hysteresis); the curve's K1 [Nm/rad], phi1 [rad] and scalar torque; whether the
-        native curve is on; k [Nm/rad], F [Nm]; the transmission error's a2, a1 [rad], 2N and
-        2N a2."""
-        out = []
-        hyst = self.effects.hysteresis
-        te_on = self.effects.transmission_error
-        for j, dr in enumerate(self.drives):
-            te = self.transmission_errors[j]
-            el = self.hysteresis_elements[j]
-            out.append((int(self.motor_qpos[j]), int(self.spring_qpos[j]),
-                        int(self.slip_qpos[j]) if hyst else -1,
-                        int(self.motor_dof[j]), int(self.spring_dof[j]),
-                        int(self.slip_dof[j]) if hyst else -1,
-                        dr.curve.K1, dr.curve.phi1, dr.curve.torque_scalar,
-                        self.spring_mode == "native",
-                        el.stiffness if hyst else 0.0, el.slip_torque if hyst else 0.0,
-                        te.input2 if te_on else 0.0, te.output1 if te_on else 0.0,
-                        2.0 * dr.ratio, 2.0 * dr.ratio * te.input2 if te_on else 0.0))
-        return out
-
-    def _native_table(self) -> np.ndarray:
-        """The callback tables as the compiled callback takes them: per joint the
-        :data:`ur5_hd.native.N_PARAM` numbers iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, native,
-        K1, K2 - K1, phi1, K3 - K2, phi2, k, F, a2, a1, 2N, 2N a2 (hd_callbacks.c)."""
-        rows = []
-        for row, dr in zip(self._cb_joints, self.drives):
-            (iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, k1, _, _, native_curve, k, F, a2, a1, n2,
-             a2n2) = row
-            (dk2, p1), (dk3, p2) = dr.curve.dead_bands
-            rows.append([iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, float(native_curve), k1, dk2, p1,
-                         dk3, p2, k, F, a2, a1, n2, a2n2])
-        return np.array(rows, dtype=float)
-
-    def _make_passive(self, copies=(), previous=None):
-        """The passive-force callback for this arm's model (and the models ``copies`` of the
-        same layout; any ``mjData``; other models go to ``previous``), a closure over plain
-        Python tables: it adds to qfrc_passive [Nm] what the native model
-        lacks, the forces of the potential E(x) + k (x - z)^2 / 2 at the true torsion
-        x = s + e(theta) minus the native E(s) (the whole curve in ``"callback"`` mode), and
-        the slider's dead zone h - F sat(h / F):
-
-        * torsion s: -(T(x) - T(s)) - h;   slider z: h - F sat(h / F);
-        * rotor theta: -(T(x) + h) de/dtheta, de/dtheta = N de/dq_w.
-
-        Pure-Python floats on lists (cheaper than numpy on six joints); the default
-        configuration (native curve, hysteresis and transmission error) has its own loop
-        without branches on the configuration."""
-        own, qpos_own, frc_own = self.data, self.data.qpos, self.data.qfrc_passive
-        model = self.model
-        mine = {model._address} | {c._address for c in copies}
-        tables = self._cb_joints
-        sin, cos = math.sin, math.cos
-        fx = self.effects
-        if fx.transmission_error and fx.hysteresis and self.spring_mode == "native":
-            def forces(q, out):
-                for iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, k1, p1, torque, _, k, F, a2, a1, n2, a2n2 \
-                        in tables:
-                    s = q[iq_s]
-                    th = q[iq_t]
-                    x2 = n2 * th  # 2 q_w
-                    e = a2 * sin(x2) + a1 * sin(th)
-                    x = s + e
-                    if -p1 < x < p1 and -p1 < s < p1:  # both on the curve's K1 line
-                        tx = k1 * x
-                        dt = k1 * e
-                    else:
-                        tx = torque(x)
-                        dt = tx - torque(s)
-                    h = k * (x - q[iq_z])
-                    out[iv_s] -= dt + h
-                    out[iv_z] += h - F if h > F else (h + F if h < -F else 0.0)
-                    out[iv_t] -= (tx + h) * (a2n2 * cos(x2) + a1 * cos(th))
-        else:
-            def forces(q, out):
-                for iq_t, iq_s, iq_z, iv_t, iv_s, iv_z, k1, p1, torque, native, k, F, a2, a1, n2, a2n2 \
-                        in tables:
-                    s = q[iq_s]
-                    if a2n2 == 0.0 and a1 == 0.0:  # no transmission error: x = s
-                        x = s
-                        tx = 0.0 if native else torque(s)
-                        dt = tx
-                        de = 0.0
-                    else:
-                        th = q[iq_t]
-                        x2 = n2 * th
-                        e = a2 * sin(x2) + a1 * sin(th)
-                        de = a2n2 * cos(x2) + a1 * cos(th)
-                        x = s + e
-                        tx = torque(x)
-                        dt = tx - torque(s) if native else tx
-                    if iv_z >= 0:
-                        h = k * (x - q[iq_z])
-                        out[iv_s] -= dt + h
-                        out[iv_z] += h - F if h > F else (h + F if h < -F else 0.0)
-                        tx += h
-                    else:
-                        out[iv_s] -= dt
-                    if de != 0.0:
-                        out[iv_t] -= tx * de
-
-        def passive(m, d):
-            if m is not model and m._address not in mine:
-                if previous is not None:
-                    previous(m, d)
-                return
-            if d is own:
-                qpos, f = qpos_own, frc_own
-            else:
-                qpos, f = d.qpos, d.qfrc_passive
-            out = f.tolist()
-            forces(qpos.tolist(), out)
-            f[:] = out
-        return passive
-
-    @property
-    def needs_callback(self) -> bool:
-        """Whether stepping this arm's model needs :meth:`stepping` (``"callback"`` mode,
-        hysteresis or transmission error)."""
-        return self._needs_callback
-
-    @contextlib.contextmanager
-    def stepping(self, *copies: mujoco.MjModel):
-        """Context in which ``mj_step`` (and ``mj_forward``, ``mjd_transitionFD``) is correct
-        for this arm: installs the passive-force callback when the arm needs one
-        (``"callback"`` mode, hysteresis or transmission error; process-wide in MuJoCo) and
-        removes it afterwards. Nothing to do otherwise. ``copies``: other compiled models of
-        the same layout (e.g. a modified copy linearised with ``mjd_transitionFD``) that the
-        callback serves too (with any ``mjData``). Threads of one process take turns:
-        the callbacks are process-wide."""
-        if not self._needs_callback or (self._callback_installed and not copies):
-            yield self
-            return
-        # MuJoCo's callbacks are process-wide: arms in other threads wait (re-entrant for
-        # nested contexts in this one)
-        with native.CALLBACK_LOCK:
-            previous = mujoco.get_mjcb_passive()  # another arm's callback: chain, then restore
-            lib = self.native
-            was_installed = self._callback_installed
-            if lib is not None and (previous is None or previous is lib.passive):
-                # the compiled callback serves every registered model (other arms' included)
-                registered = []
-                try:
-                    for m in (self.model, *copies):
-                        lib.register(m, self._native_rows)
-                        registered.append(m)
-                    mujoco.set_mjcb_passive(lib.passive)
-                    self._callback_installed = True
-                    yield self
-                finally:
-                    mujoco.set_mjcb_passive(previous)
-                    for m in registered:
-                        lib.unregister(m)
-                    self._callback_installed = was_installed
-                return
-            owner = native.owner_of(previous)   # the compiled callback, from Python
-            chained = owner.call_passive if owner is not None else previous
-            cb = self._make_passive(copies, chained)
-            mujoco.set_mjcb_passive(cb)
-            self._callback_installed = True
-            try:
-                yield self
-            finally:
-                mujoco.set_mjcb_passive(previous)
-                self._callback_installed = was_installed
-
     def step(self, nstep: int = 1) -> None:
-        """Advance ``nstep`` physics steps [timestep each] with the exact spring curve and
-        the flexspline effects (the callback is installed for the call when needed and not
-        already active)."""
-        if self._needs_callback and not self._callback_installed:
-            with self.stepping():
-                mujoco.mj_step(self.model, self.data, nstep=nstep)
-            return
+        """Advance ``nstep`` physics steps [timestep each]: ``mujoco.mj_step`` (the gear's
+        forces are the model's own)."""
         mujoco.mj_step(self.model, self.data, nstep=nstep)
 
     def spring_energy(self) -> float:
@@ -476,9 +299,11 @@ class Arm:
 
 def make_arm(robot: RobotConfig | None = None, spring: SpringMode = "native",
              model: mujoco.MjModel | None = None) -> Arm:
-    """Build the flexible model for ``robot`` (default configs/ur5.yaml) and wrap it."""
+    """Build the flexible model for ``robot`` (default configs/ur5.yaml, stiffness curve
+    ``spring``) and wrap it."""
     from ur5_hd.config import load_robot
     from ur5_hd.model import build_model
 
     robot = robot or load_robot()
-    return Arm(model if model is not None else build_model(robot), robot, spring)
+    return Arm(model if model is not None else build_model(robot, spring=spring), robot,
+               spring)

@@ -44,7 +44,7 @@ section 2.1 but models only the stiffness curve):
   integrates: the slider angle is the ``qpos`` of a hinge (``slip{i}``, :mod:`ur5_hd.model`),
   so ``mj_step``, ``mjd_transitionFD`` and reruns include it; the element's forces (h on the
   torsion, the dead zone ``h - F sat(h/F)`` on the slider: zero while it sticks) come from
-  the passive-force callback of :class:`ur5_hd.arm.Arm`. Generalised Maxwell-slip (several
+  the gear plugin (:mod:`ur5_hd.gear`, ``hd_gear.c``). Generalised Maxwell-slip (several
   elements) would round the loop's corners at the cost of one state each.
 
 Datasheet definitions (Harmonic Drive AG, Table 21; input locked, torque applied at the

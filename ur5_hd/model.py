@@ -18,13 +18,13 @@ seed's kinetic energy 1/2 J_mw dq_w^2); the rotor body itself only carries a pla
 torque tau_w [Nm, motor side] with gear N.
 
 Spring: the whole piecewise-linear K1/K2/K3 curve is native MuJoCo, evaluated exactly at every
-step with no Python: the joint stiffness K1 of ``spring{i}`` plus two fixed tendons on it,
+step: the joint stiffness K1 of ``spring{i}`` plus two fixed tendons on it,
 ``spring{i}_k2`` (stiffness K2 - K1, dead band |s| <= phi1) and ``spring{i}_k3`` (K3 - K2,
 dead band |s| <= phi2); a MuJoCo tendon spring with ``springlength="-phi phi"`` pulls only
-outside its dead band, so the sum is the seed's curve (see :func:`_spring_tendons`). The
-``"callback"`` mode of :class:`ur5_hd.arm.Arm` zeroes these and adds the curve from a Python
-passive-force callback instead (the same physics in Python, kept as the reference the
-native springs are tested against).
+outside its dead band, so the sum is the seed's curve (see :func:`_spring_tendons`). With
+``spring="callback"`` (``simulation.spring``) the model has neither and the gear plugin
+applies the whole curve instead (the same physics, kept as the reference the native springs
+are tested against).
 
 Friction: on ``motor{i}`` (the flexspline angle q_w/N relative to the circular spline):
 viscous ``N^2 B_mw`` as joint damping (integrated implicitly), and the asymmetric Coulomb
@@ -45,22 +45,29 @@ Flexspline effects beyond the seed (``robot.fidelity: full``, each switchable in
   :class:`ur5_hd.harmonic_drive.MaxwellSlip`, the slider angle z, is the hinge ``slip{i}``
   on its own massless body ``slip{i}`` under the world, so that ``mj_step``,
   ``mjd_transitionFD`` and reruns integrate and perturb it with the rest of ``qpos``. Its
-  forces come from :class:`ur5_hd.arm.Arm`'s passive-force callback: the element torque
-  h = k (x - z) on the torsion and the dead zone h - F sat(h / F) on the slider. The hinge
-  carries the overdamped pair armature k tau^2/8, damping k tau
-  (tau = ``physics.hysteresis_slip_steps`` x timestep, one step by default): while
-  |h| < F its force is zero and its speed dies out by tau / (tau + 8 dt) per step (exact
-  stick, no creep); sliding, it follows with the lag tau (torque k tau dz/dt) and stays
-  stable at the Euler step. (A
-  native frictionloss + tendon realisation of the same element costs 0.3 bare steps more
-  than this callback term: the constraint solver with six more friction rows.)
-* transmission error: not in the MJCF either (a periodic function of the motor angle has no
-  native form): the same callback moves the spring and the hysteresis element onto the
-  true torsion x = s + e(q_w) and adds the rotor's share -(T(x) + h) N e'(q_w).
+  forces come from the gear plugin: the element torque h = k (x - z) on the torsion and the
+  dead zone h - F sat(h / F) on the slider. The hinge carries the overdamped pair armature
+  k tau^2/8, damping k tau (tau = ``physics.hysteresis_slip_steps`` x timestep, one step by
+  default): while |h| < F its force is zero and its speed dies out by tau / (tau + 8 dt) per
+  step (exact stick, no creep); sliding, it follows with the lag tau (torque k tau dz/dt) and
+  stays stable at the Euler step. (A native frictionloss + tendon realisation of the same
+  element costs more than the plugin term: the constraint solver with six more friction
+  rows.)
+* transmission error: a periodic function of the motor angle has no native MuJoCo form: the
+  gear plugin moves the spring and the hysteresis element onto the true torsion
+  x = s + e(q_w) and adds the rotor's share -(T(x) + h) N e'(q_w).
 
-The effects other than damping therefore need the callback: :meth:`Arm.step` and
-:meth:`Arm.stepping` install it (models/ur5.xml alone, e.g. in MuJoCo's viewer, is the
-``full`` model without hysteresis torque and transmission error).
+**The gear plugin** (:mod:`ur5_hd.gear`, MuJoCo plugin ``ur5_hd.harmonic_drive``): one
+instance ``gear{i}`` per drive in the model's ``<extension>``, its config attributes named
+like the gear's config keys (``ratio``, ``K1`` ... ``T2``, ``hysteresis_loss``,
+``hysteresis_stiffness``, ``transmission_error_input2``, ``transmission_error_output1``)
+plus the hinges it acts on (``motor``, ``spring``, ``slip``) and ``curve`` (``native``:
+MuJoCo's spring carries T(s); ``plugin``: the instance applies the whole curve). A drive with
+nothing for the plugin to add (the ``seed`` fidelity with the native spring) gets no
+instance, so the ``seed`` model is plain MuJoCo. Every model built here (the arm, the drive
+rigs, payload variants) therefore steps correctly with plain ``mujoco.mj_step`` once the
+plugin is registered (:func:`ur5_hd.gear.plugin.load`, called before any such model is
+compiled; ``import mujoco`` calls it through the package's entry point).
 
 The MJCF text (:func:`to_xml`, models/ur5.xml) carries every number with round-trip
 precision (MuJoCo's own writer prints 6 significant digits), so loading the XML gives the
@@ -78,7 +85,13 @@ import mujoco
 import numpy as np
 
 from ur5_hd.config import N_JOINTS, RobotConfig, load_robot
+from ur5_hd.errors import ModelError
+from ur5_hd.gear import plugin as gear_plugin
 from ur5_hd.harmonic_drive import drives
+
+#: how the K1/K2/K3 curve is realised (``simulation.spring``): ``native`` MuJoCo joint
+#: stiffness and dead-band tendons, ``callback`` the gear plugin's whole curve
+SPRING_MODES = ("native", "callback")
 
 REPO_MODEL = Path(__file__).resolve().parent.parent / "models" / "ur5.xml"
 
@@ -132,8 +145,18 @@ def _new_spec(robot: RobotConfig, name: str, *, gravity) -> mujoco.MjSpec:
     return spec
 
 
-def build_spec(robot: RobotConfig, *, flexible: bool = True) -> mujoco.MjSpec:
-    """Build the MjSpec of the arm (flexible: with the six harmonic drives)."""
+def _check_spring(spring: str) -> None:
+    if spring not in SPRING_MODES:
+        from ur5_hd.errors import ConfigError
+
+        raise ConfigError("spring", spring, " or ".join(repr(m) for m in SPRING_MODES))
+
+
+def build_spec(robot: RobotConfig, *, flexible: bool = True,
+               spring: str = "native") -> mujoco.MjSpec:
+    """Build the MjSpec of the arm (flexible: with the six harmonic drives and their gear
+    plugin instances; ``spring`` as in :data:`SPRING_MODES`)."""
+    _check_spring(spring)
     spec = _new_spec(robot, robot.name if flexible else f"{robot.name}_rigid",
                      gravity=robot.physics.gravity)
     # Software-rendering friendly defaults: no shadows, no multisampling.
@@ -178,7 +201,7 @@ def build_spec(robot: RobotConfig, *, flexible: bool = True) -> mujoco.MjSpec:
         qlim = float(robot.limits.position[i])
         if flexible:
             body = _add_drive(spec, parent, robot, i, link_cfg.name, rotor_z=d, pos=pos,
-                              quat=quat, axis=axis, point=point)
+                              quat=quat, axis=axis, point=point, spring=spring)
         else:
             body = parent.add_body(name=link_cfg.name, pos=pos, quat=quat)
             body.add_joint(name=f"joint{j}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis,
@@ -265,11 +288,13 @@ def _add_drive_defaults(spec: mujoco.MjSpec, robot: RobotConfig, gear_name: str)
 
 
 def _add_drive(spec: mujoco.MjSpec, parent: mujoco.MjsBody, robot: RobotConfig, i: int,
-               link_name: str, *, rotor_z: float, pos, quat, axis, point) -> mujoco.MjsBody:
+               link_name: str, *, rotor_z: float, pos, quat, axis, point,
+               spring: str = "native") -> mujoco.MjsBody:
     """Joint ``i`` (0-based) as rotor body ``rotor{i+1}`` with hinge ``motor{i+1}`` (theta =
     q_w/N, axis z of ``parent``) and the child body ``link_name`` at ``pos``/``quat`` [m] with
-    hinge ``spring{i+1}`` (torsion s, axis ``-axis`` through ``point``, child coordinates).
-    Returns the child body (its inertial is the caller's)."""
+    hinge ``spring{i+1}`` (torsion s, axis ``-axis`` through ``point``, child coordinates),
+    the stiffness curve (``spring``: native or the plugin's) and the drive's gear plugin
+    instance. Returns the child body (its inertial is the caller's)."""
     j = i + 1
     gname = robot.joint_gears[i]
     qlim = float(robot.limits.position[i])
@@ -285,17 +310,55 @@ def _add_drive(spec: mujoco.MjSpec, parent: mujoco.MjsBody, robot: RobotConfig, 
                    size=[0.02, 0.005, 0], pos=[0, 0, rotor_z], group=GROUP_ROTORS,
                    rgba=[0.9, 0.5, 0.1, 1])
     body = rotor.add_body(name=link_name, pos=list(pos), quat=list(quat))
-    body.add_joint(name=f"spring{j}", default=spec.find_default(_class(gname, "spring")),
-                   axis=list(-np.asarray(axis)), pos=list(point))
+    sj = body.add_joint(name=f"spring{j}", default=spec.find_default(_class(gname, "spring")),
+                        axis=list(-np.asarray(axis)), pos=list(point))
     drive = drives(robot)[i]
-    for tname, dk, phi in _spring_tendons(drive.curve, j):
-        tendon = spec.add_tendon(name=tname)
-        tendon.stiffness = [dk, 0, 0]
-        tendon.springlength = [-phi, phi]
-        tendon.wrap_joint(f"spring{j}", 1.0)
+    if spring == "native":
+        for tname, dk, phi in _spring_tendons(drive.curve, j):
+            tendon = spec.add_tendon(name=tname)
+            tendon.stiffness = [dk, 0, 0]
+            tendon.springlength = [-phi, phi]
+            tendon.wrap_joint(f"spring{j}", 1.0)
+    else:
+        sj.stiffness = [0.0, 0, 0]
     if robot.effects.hysteresis:
         _add_slip_element(spec, robot, drive, j)
+    _add_gear_plugin(spec, robot, i, spring)
     return body
+
+
+def gear_plugin_config(robot: RobotConfig, i: int, spring: str = "native") -> dict[str, str]:
+    """The gear plugin's config attributes of joint ``i`` (0-based): the hinges it acts on
+    and the gear's parameters under their config key names (SI units, round-trip precision);
+    empty when the plugin has nothing to add (native curve, no hysteresis, no transmission
+    error)."""
+    fx = robot.effects
+    if spring == "native" and not (fx.hysteresis or fx.transmission_error):
+        return {}
+    j = i + 1
+    g = robot.gear(i)
+    cfg = {"motor": f"motor{j}", "spring": f"spring{j}",
+           "curve": "native" if spring == "native" else "plugin"}
+    keys = ["ratio", "K1", "K2", "K3", "T1", "T2"]
+    if fx.hysteresis:
+        cfg["slip"] = f"slip{j}"
+        keys += ["hysteresis_loss", "hysteresis_stiffness"]
+    if fx.transmission_error:
+        keys += ["transmission_error_input2", "transmission_error_output1"]
+    cfg.update({k: repr(float(getattr(g, k))) for k in keys})
+    return cfg
+
+
+def _add_gear_plugin(spec: mujoco.MjSpec, robot: RobotConfig, i: int, spring: str) -> None:
+    """Instance ``gear{i+1}`` of the gear plugin for joint ``i`` (none when it would add
+    nothing); registers the plugin in this process so that the spec compiles."""
+    cfg = gear_plugin_config(robot, i, spring)
+    if not cfg:
+        return
+    gear_plugin.load()
+    spec.activate_plugin(gear_plugin.NAME)
+    instance = spec.add_plugin(name=f"gear{i + 1}", plugin_name=gear_plugin.NAME, active=True)
+    instance.config = cfg
 
 
 def _spring_tendons(curve, j: int) -> list[tuple[str, float, float]]:
@@ -310,7 +373,7 @@ def _spring_tendons(curve, j: int) -> list[tuple[str, float, float]]:
 def _add_slip_element(spec: mujoco.MjSpec, robot: RobotConfig, drive, j: int) -> None:
     """Hysteresis state of joint ``j`` (1-based): body and hinge ``slip{j}`` under the world
     (slider angle z [rad]) with armature k tau^2/8 [kg m^2] and damping k tau [Nm s/rad];
-    its forces come from :class:`ur5_hd.arm.Arm`'s passive-force callback (module
+    its forces come from the gear plugin instance of the drive (module
     docstring)."""
     ph = robot.physics
     el = drive.hysteresis
@@ -349,7 +412,8 @@ def _add_coulomb_offset(spec: mujoco.MjSpec, robot: RobotConfig, i: int) -> None
 
 def build_drive_rig(robot: RobotConfig, joint: int, load_inertia: float, *,
                     spring_damping: float = 0.0, lock_input: bool = False,
-                    output_torque: bool = False, output_damping: float = 0.0) -> mujoco.MjModel:
+                    output_torque: bool = False, output_damping: float = 0.0,
+                    spring: str = "native") -> mujoco.MjModel:
     """One harmonic drive of the arm on a fixed base driving a load (a test and study rig).
 
     Joint ``joint`` (0-based) is built by the same code as in :func:`build_spec` (same names
@@ -358,7 +422,8 @@ def build_drive_rig(robot: RobotConfig, joint: int, load_inertia: float, *,
     the body ``load`` whose inertia about that axis is ``load_inertia`` [kg m^2] (centre of
     mass on the axis, no gravity). ``spring_damping`` [Nm s/rad] is an optional viscous
     damper on the torsion added to the gear's own (not part of the arm; used to settle
-    static tests). The rig has the robot's flexspline effects (``robot.effects``).
+    static tests). The rig has the robot's flexspline effects (``robot.effects``) and its
+    gear plugin instance; ``spring`` as in :func:`build_spec`.
     ``lock_input`` holds the wave generator at its zero angle (the datasheet's stiffness
     measurement: input locked, torque applied at the output) by a joint equality on
     ``motor{j}`` with the friction constraint's stiff time constant and impedance (its
@@ -372,8 +437,7 @@ def build_drive_rig(robot: RobotConfig, joint: int, load_inertia: float, *,
     (force = act - output_damping * dq about the axis), so ``data.actuator_force`` is the
     torque the rig puts on the gear's output (what a load cell there reads).
     """
-    from ur5_hd.errors import ModelError
-
+    _check_spring(spring)
     if not 0 <= joint < N_JOINTS:
         raise ModelError(f"joint {joint} is not a joint index 0..{N_JOINTS - 1}")
     if not load_inertia > 0:
@@ -382,7 +446,7 @@ def build_drive_rig(robot: RobotConfig, joint: int, load_inertia: float, *,
     ph = robot.physics
     _add_drive_defaults(spec, robot, robot.joint_gears[joint])
     load = _add_drive(spec, spec.worldbody, robot, joint, "load", rotor_z=0.0, pos=[0, 0, 0],
-                      quat=[1, 0, 0, 0], axis=[0, 0, 1], point=[0, 0, 0])
+                      quat=[1, 0, 0, 0], axis=[0, 0, 1], point=[0, 0, 0], spring=spring)
     load.mass = ph.rotor_placeholder_mass
     load.ipos = [0, 0, 0]
     load.inertia = [load_inertia] * 3
@@ -409,7 +473,7 @@ def build_drive_rig(robot: RobotConfig, joint: int, load_inertia: float, *,
         act.gainprm = [1.0] + [0.0] * 9
         act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
         act.biasprm = [0.0, 0.0, -output_damping] + [0.0] * 7
-    return spec.compile()
+    return compile_spec(spec)
 
 
 def _class(gear_name: str, role: str) -> str:
@@ -421,17 +485,48 @@ def _full_inertia(inertia: np.ndarray) -> list[float]:
     return [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
 
 
-def build_model(robot: RobotConfig | None = None, *, flexible: bool = True) -> mujoco.MjModel:
+def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
+    """``spec.compile()`` with MuJoCo's compiler error (a bad gear plugin attribute among
+    them) as one :class:`~ur5_hd.errors.ModelError` line."""
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        raise ModelError(_one_line(exc)) from None
+
+
+def _one_line(exc: Exception) -> str:
+    text = " ".join(str(exc).split())
+    for prefix in ("Error: engine error: ", "Error: ", "XML Error: "):
+        if text.startswith(prefix):
+            text = text[len(prefix):]
+    if f"plugin {gear_plugin.NAME} not found" in text:
+        text += (f" (register it with ur5_hd.gear.plugin.load(), or `import mujoco` in the "
+                 "environment where ur5-hd is installed)")
+    return text
+
+
+def load_model(path: str | Path = REPO_MODEL) -> mujoco.MjModel:
+    """Load an MJCF file of this package (default models/ur5.xml) with the gear plugin
+    registered; MuJoCo's errors as one :class:`~ur5_hd.errors.ModelError` line."""
+    gear_plugin.load()
+    try:
+        return mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as exc:
+        raise ModelError(f"{path}: {_one_line(exc)}") from None
+
+
+def build_model(robot: RobotConfig | None = None, *, flexible: bool = True,
+                spring: str = "native") -> mujoco.MjModel:
     """Compile the model for ``robot`` (default: configs/ur5.yaml)."""
     robot = robot or load_robot()
-    return build_spec(robot, flexible=flexible).compile()
+    return compile_spec(build_spec(robot, flexible=flexible, spring=spring))
 
 
 def to_xml(robot: RobotConfig | None = None) -> str:
     """MJCF text of the flexible model (what models/ur5.xml holds)."""
     robot = robot or load_robot()
     spec = build_spec(robot, flexible=True)
-    model = spec.compile()
+    model = compile_spec(spec)
     header = ("<!-- Generated by `ur5-hd model` from configs/ur5.yaml; do not edit by hand. -->\n")
     return header + _exact_numbers(spec.to_xml(), model)
 

@@ -6,10 +6,9 @@ the torques held (zero-order hold). :func:`simulate` runs a
 :class:`~ur5_hd.control.design.Design` from the reference's start state
 (:func:`initial_state`) and returns the results.npz arrays (:func:`results_from`); the loop
 stops at the first sign of divergence (:func:`closed_loop`) and keeps the finite samples
-before it. With the compiled callbacks (:mod:`ur5_hd.native`) the report's state feedback
-runs as MuJoCo's control callback in C, ten periods per ``mj_step`` call; with encoders,
-an estimator or delay the loop stays in Python. The run folder around it is
-:mod:`ur5_hd.pipeline`.
+before it. The controller runs once per control period and the physics is one plain
+``mujoco.mj_step(m, d, nsub)`` call per period (the gear's forces are the model's plugin);
+nothing is installed in MuJoCo. The run folder around it is :mod:`ur5_hd.pipeline`.
 """
 
 from __future__ import annotations
@@ -21,7 +20,6 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from ur5_hd import native
 from ur5_hd.arm import UNSTABLE_WARNINGS, Arm
 from ur5_hd.config import N_JOINTS, ScenarioConfig
 from ur5_hd.control import feedforward as ffm
@@ -98,7 +96,6 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
     digital = getattr(controller, "digital", False)   # encoders + estimator + delay
     if digital:
         controller.reset()
-    offset, Kc = (None, None) if digital else (controller.offset, controller.Kc)
     act = arm.actuator
     ctrl_slice = (slice(int(act[0]), int(act[0]) + N_JOINTS)
                   if np.array_equal(act, np.arange(act[0], act[0] + N_JOINTS)) else act)
@@ -109,11 +106,10 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
     every = max(1, n // 200)
     # the per-period work is a few small array operations: written into preallocated rows
     # (no temporaries), with the arm's buffers bound once -- at a 200 us physics step
-    # (simulation.accuracy: fast) Python is a third of the period's cost
+    # (simulation.accuracy: fast) Python is a sizeable part of the period's cost
     qpos, qvel, qacc, ctrl = d.qpos, d.qvel, d.qacc, d.ctrl
-    Kz = np.empty(N_JOINTS)
     ahead = np.empty(m.nv)
-    mj_step, matmul, subtract = mujoco.mj_step, np.matmul, np.subtract
+    mj_step, torque = mujoco.mj_step, controller.torque
 
     def check(k, z, u):
         """None, or the failure of period k: a non-finite or huge command ``u``, a joint
@@ -124,97 +120,26 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
             return None
         return _failure(k, controller.ff.t[k], e, u, warn, divergence_error)
 
-    lib = None if digital or m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4 \
-        else native.library()
-    if lib is not None:
-        return _closed_loop_native(arm, lib, controller, nsub, divergence_error, progress, n,
-                                   every, Z, U, ctrl_slice, lead, check, warn)
     t0 = time.perf_counter()
-    with arm.stepping():
-        for k in range(n):
-            z = Z[k]
-            z[:nq] = qpos
-            z[nq:] = qvel
-            if lead and k:
-                z[nq:] += np.multiply(qacc, lead, out=ahead)
-            u = U[k]
-            if digital:                     # encoders, estimator, delay, torque limits
-                u[:] = controller.torque(k, z)
-            else:
-                subtract(offset[k], matmul(Kc, z, out=Kz), out=u)
-            if k % 10 == 0:
-                failure = check(k, z, u)
-                if failure is not None:
-                    break
-            ctrl[ctrl_slice] = u
-            mj_step(m, d, nsub)             # arm.stepping() installed a callback spring
-            if progress is not None and k % every == 0:
-                progress.update(k)
+    for k in range(n):
+        z = Z[k]
+        z[:nq] = qpos
+        z[nq:] = qvel
+        if lead and k:
+            z[nq:] += np.multiply(qacc, lead, out=ahead)
+        u = torque(k, z, U[k])
+        if k % 10 == 0:
+            failure = check(k, z, u)
+            if failure is not None:
+                break
+        ctrl[ctrl_slice] = u
+        mj_step(m, d, nsub)
+        if progress is not None and k % every == 0:
+            progress.update(k)
     wall = time.perf_counter() - t0
     done = n if failure is None else failure[3]
     sat = controller.saturated.copy() if digital else None
     return LoopResult(Z[:done], U[:done], done, wall, failure and failure[:3], sat)
-
-
-def _closed_loop_native(arm: Arm, lib, controller: Controller, nsub: int,
-                        divergence_error: float, progress: Progress | None, n: int, every: int,
-                        Z: np.ndarray, U: np.ndarray, ctrl_slice, lead: float, check,
-                        warn) -> LoopResult:
-    """:func:`closed_loop` with the compiled control callback (:mod:`ur5_hd.native`): the
-    same feedback, evaluated in C at each period's first physics step, and the physics
-    advanced ten periods per ``mj_step`` call; between calls the loop's ``check`` looks at
-    the state exactly where the Python loop does (every tenth period, before it is
-    stepped). Not for RK4, whose four stages each call the controller."""
-    m, d = arm.model, arm.data
-    nq = m.nq
-    offset, Kc = controller.offset, controller.Kc
-    act = np.arange(m.nu)[ctrl_slice] if isinstance(ctrl_slice, slice) else np.asarray(ctrl_slice)
-    failure = None
-    period = nsub * m.opt.timestep
-    z = np.empty(nq + m.nv)
-    if n == 0:
-        return LoopResult(Z[:0], U[:0], 0, 0.0, None, None)
-    with native.CALLBACK_LOCK:
-        previous = mujoco.get_mjcb_control()
-        keep = None
-        t0 = time.perf_counter()
-        try:
-            keep = lib.control_begin(m, d, offset, Kc, act, Z, U, d.time, period, lead)
-            mujoco.set_mjcb_control(lib.control)
-            with arm.stepping():
-                k = 0
-                while k < n:
-                    z[:nq] = d.qpos
-                    z[nq:] = d.qvel
-                    if lead and k:
-                        z[nq:] += lead * d.qacc
-                    u = offset[k] - Kc @ z
-                    failure = check(k, z, u)
-                    if failure is not None:
-                        Z[k], U[k] = z, u
-                        break
-                    chunk = min(10, n - k)
-                    mujoco.mj_step(m, d, nsub * chunk)
-                    if progress is not None and (k // every) != ((k + chunk) // every):
-                        progress.update(k + chunk)
-                    k += chunk
-        finally:
-            mujoco.set_mjcb_control(previous)
-            done_c = lib.control_periods() if keep is not None else 0
-            lib.control_end()
-            del keep
-    wall = time.perf_counter() - t0
-    if failure is None and done_c != n:
-        if any(w.number for w in warn):   # MuJoCo reset the data in the last periods
-            mq, sq, q_des = arm.motor_qpos, arm.spring_qpos, controller.ff.q_des
-            e = np.abs(d.qpos[mq] - d.qpos[sq] - q_des[done_c - 1 if done_c else 0])
-            failure = _failure(max(done_c, 10), controller.ff.t[max(done_c - 1, 0)], e,
-                               U[max(done_c - 1, 0)], warn, divergence_error)
-        else:
-            raise SimulationError(f"the compiled controller commanded {done_c} of {n} periods "
-                                  "(the physics time did not advance by the control period)")
-    done = n if failure is None else failure[3]
-    return LoopResult(Z[:done], U[:done], done, wall, failure and failure[:3], None)
 
 
 def _failure(k, t, e, u, warn, limit):
@@ -323,7 +248,7 @@ def loop_controller(config: ScenarioConfig, des: Design):
     controller of a design: the precomputed state feedback for exact states without delay
     (the report), else the :class:`~ur5_hd.control.digital.DigitalController`."""
     robot, cc = config.robot, config.control
-    arm = Arm(drive_model(robot, cc.current_loop_bandwidth), robot, config.simulation.spring)
+    arm = Arm(drive_model(robot, cc.current_loop_bandwidth, config.simulation.spring), robot)
     tau_max = torque_limits(robot) if cc.torque_limits else None
     limit_torques(arm, tau_max)
     if des.estimators is None and des.delay == 0:

@@ -40,7 +40,11 @@ class Controller:
         self.Kc = np.einsum("ij,ijk->ik", self.K, C)            # (6, nz)
         #: per period: u_hold + K x_des, so that tau_w = offset[k] - Kc z
         self.offset = ff.u_hold + np.einsum("ij,nij->ni", self.K, ff.x_des)
+        self._kz = np.empty(self.Kc.shape[0])
 
-    def torque(self, k: int, z: np.ndarray) -> np.ndarray:
-        """Motor torques tau_w (6,) [Nm, motor side] for period k at state z."""
-        return self.offset[k] - self.Kc @ z
+    def torque(self, k: int, z: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Motor torques tau_w (6,) [Nm, motor side] for period k at state z (written into
+        ``out`` when given: the closed loop's preallocated row)."""
+        if out is None:
+            return self.offset[k] - self.Kc @ z
+        return np.subtract(self.offset[k], np.matmul(self.Kc, z, out=self._kz), out=out)

@@ -29,19 +29,21 @@ from ur5_hd.control.lqr import measurement_matrix
 from ur5_hd.control.sensors import Encoders
 
 
-def drive_model(robot, current_loop_bandwidth: float | None) -> mujoco.MjModel:
-    """The flexible model; with a current-loop bandwidth [Hz] the motor actuators get the
-    first-order lag (``filterexact`` dynamics, one activation state each)."""
-    from ur5_hd.model import build_model, build_spec
+def drive_model(robot, current_loop_bandwidth: float | None,
+                spring: str = "native") -> mujoco.MjModel:
+    """The flexible model (stiffness curve ``spring``, see :func:`ur5_hd.model.build_spec`);
+    with a current-loop bandwidth [Hz] the motor actuators get the first-order lag
+    (``filterexact`` dynamics, one activation state each)."""
+    from ur5_hd.model import build_model, build_spec, compile_spec
 
     if current_loop_bandwidth is None:
-        return build_model(robot)
-    spec = build_spec(robot, flexible=True)
+        return build_model(robot, spring=spring)
+    spec = build_spec(robot, flexible=True, spring=spring)
     for i in range(len(robot.joint_gears)):
         act = spec.actuator(f"motor{i + 1}")
         act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
         act.dynprm = [1.0 / (2 * np.pi * current_loop_bandwidth)] + [0.0] * 9
-    return spec.compile()
+    return compile_spec(spec)
 
 
 def limit_torques(arm, tau_max: np.ndarray | None) -> None:
@@ -158,9 +160,10 @@ class DigitalController:
         self.w[:] = 0.0
         self.commanded[:] = 0.0
 
-    def torque(self, k: int, z: np.ndarray) -> np.ndarray:
+    def torque(self, k: int, z: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Motor torques tau_w (6,) [Nm, motor side] acting in period k, from the state
-        z = [qpos, qvel] (only the encoder readings of it unless ``estimator: exact``)."""
+        z = [qpos, qvel] (only the encoder readings of it unless ``estimator: exact``;
+        copied into ``out`` when given)."""
         w, nxi = self.w, self.nxi
         r = w[nxi:]
         np.matmul(self._P, z, out=r)
@@ -174,6 +177,7 @@ class DigitalController:
             else:
                 r[:] = self.enc.read(r, 0.0)
         self.W[k] = w
+        dest = out
         out = self.big @ w
         out -= self._y_term[k]
         u = out[nxi:]
@@ -184,6 +188,9 @@ class DigitalController:
             out[:nxi] += self._B_sat @ (uc - u)
             u = uc
         w[:nxi] = out[:nxi]
+        if dest is not None:
+            dest[:] = u
+            return dest
         return u
 
 

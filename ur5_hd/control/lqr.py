@@ -283,10 +283,9 @@ def sampled_plant(arm, nsub: int, eps: float = 1e-6, locked=None,
     nx = 2 * m.nv + m.na
     A1 = np.zeros((nx, nx))
     B1 = np.zeros((nx, m.nu))
-    # linearised on the arm's own model, changed for the call and restored: the arm's
-    # passive-force callback (arm.stepping) recognises its model, so every force the arm
-    # adds in Python is in the derivative too
-    with _smoothed(arm, locked, slip_locked), arm.stepping():
+    # linearised on the arm's own model, changed for the call and restored (the gear
+    # plugin's forces are the model's, so they are in the derivative too)
+    with _smoothed(arm, locked, slip_locked):
         d = mujoco.MjData(m)
         d.qpos[:], d.qvel[:], d.ctrl[:] = arm.data.qpos, arm.data.qvel, arm.data.ctrl
         d.act[:] = arm.data.act
@@ -359,8 +358,7 @@ def sliding_sliders(arm, sliding, eps: float = 1e-6) -> None:
         sign = 1.0 if x[i] >= z[i] else -1.0
         d.qpos[arm.slip_qpos[i]] = x[i] - sign * (el.slip_torque + SLIDE_MARGIN * el.stiffness
                                                    * eps) / el.stiffness
-    with arm.stepping():
-        mujoco.mj_forward(arm.model, d)
+    mujoco.mj_forward(arm.model, d)
 
 
 def measurement_matrix(arm) -> np.ndarray:

@@ -218,7 +218,6 @@ def read(arm: Arm) -> Reading:
     link equation ``M(q) ddq + c(q, dq) + G(q) = T(s)`` exactly (the rotor bodies are
     massless and friction acts on the motor coordinates only)."""
     m, d = arm.model, arm.data
-    with arm.stepping():
-        mujoco.mj_forward(m, d)
+    mujoco.mj_forward(m, d)
     acc = d.qacc[arm.motor_dof] - d.qacc[arm.spring_dof]
     return Reading(arm.spring_torque, acc.copy(), arm.q.copy(), arm.dq.copy())

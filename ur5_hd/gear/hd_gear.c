@@ -1,0 +1,225 @@
+/* The harmonic drive's flexspline forces as a MuJoCo engine plugin (passive-force capability).
+ *
+ * Plugin "ur5_hd.harmonic_drive", one instance per drive (written by ur5_hd.model). Each
+ * instance adds to qfrc_passive the forces of the potential E(x) + k (x - z)^2 / 2 at the
+ * true torsion x = s + e(q_w) (ur5_hd.harmonic_drive is the numpy reference of every term):
+ *
+ *   torsion s (hinge `spring`):  -(T(x) - T(s)) - h    (spring="native": MuJoCo's joint
+ *                                 stiffness K1 and the two dead-band tendons give -T(s))
+ *                                -T(x) - h             (spring="plugin": the whole curve here)
+ *   slider z (hinge `slip`):      h - F sat(h / F)     (the Coulomb slider's dead zone)
+ *   rotor theta (hinge `motor`):  -(T(x) + h) de/dtheta
+ *
+ * with theta = q_w / N the rotor coordinate, T the K1/K2/K3 curve (K1 s plus the dead bands
+ * (K2 - K1) beyond phi1 = T1/K1 and (K3 - K2) beyond phi2 = phi1 + (T2 - T1)/K2),
+ * e = a2 sin(2 q_w) + a1 sin(q_w / N) the transmission error, h = k (x - z) the Maxwell-slip
+ * element and F = K1 hysteresis_loss / 2 its slip torque. The transmission error is on when
+ * both transmission_error_* attributes are given, the element when `slip` is.
+ *
+ * Attributes are named like the robot config's gear keys (configs/ur5.yaml, SI units).
+ * Per-instance data (parameters and qpos / dof addresses) lives in mjData.plugin_data;
+ * the plugin keeps no other state. A bad attribute stops the model's mjData creation with
+ * mju_error naming the instance, the attribute, its value and what is allowed. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <mujoco/mujoco.h>
+
+#define HD_PLUGIN_NAME "ur5_hd.harmonic_drive"
+
+static const char* const hd_attributes[] = {
+  "motor", "spring", "slip", "curve", "ratio", "K1", "K2", "K3", "T1", "T2",
+  "hysteresis_loss", "hysteresis_stiffness",
+  "transmission_error_input2", "transmission_error_output1",
+};
+#define HD_NATTRIBUTE ((int)(sizeof(hd_attributes) / sizeof(hd_attributes[0])))
+
+typedef struct {
+  int iq_t, iq_s, iq_z, iv_t, iv_s, iv_z; /* qpos / dof addresses of theta, s, z (z: -1) */
+  int whole_curve;                        /* curve="plugin": T(s) is not MuJoCo's */
+  int te;                                 /* transmission error on */
+  double k1, dk2, p1, dk3, p2;            /* curve: K1 [Nm/rad] and two dead bands */
+  double k, F;                            /* slip element [Nm/rad], [Nm] */
+  double a2, a1, n2, a2n2;                /* e = a2 sin(n2 theta) + a1 sin(theta), n2 = 2N */
+} hd_gear;
+
+static const char* instance_name(const mjModel* m, int instance) {
+  return m->names + m->name_pluginadr[instance];
+}
+
+/* mju_error with "instance 'x': attribute 'a' = 'v': <allowed>" */
+static void bad_attribute(const mjModel* m, int instance, const char* attr, const char* value,
+                          const char* allowed) {
+  char msg[512];
+  snprintf(msg, sizeof(msg), "%s instance '%s': attribute '%s' = '%s' is not allowed: %s",
+           HD_PLUGIN_NAME, instance_name(m, instance), attr, value ? value : "", allowed);
+  mju_error("%s", msg);
+}
+
+static const char* config(const mjModel* m, int instance, const char* attr) {
+  const char* v = mj_getPluginConfig(m, instance, attr);
+  return (v && v[0]) ? v : NULL;
+}
+
+/* The attribute as a finite number, > 0 (sign 1) or >= 0 (sign 0); 0 if absent and
+   optional (*present says which). */
+static double number(const mjModel* m, int instance, const char* attr, int required,
+                     int sign, int* present) {
+  const char* allowed = sign ? "a finite number > 0" : "a finite number >= 0";
+  const char* v = config(m, instance, attr);
+  if (present) *present = v != NULL;
+  if (!v) {
+    if (required) bad_attribute(m, instance, attr, "", allowed);
+    return 0.0;
+  }
+  char* end = NULL;
+  double x = strtod(v, &end);
+  while (end && (*end == ' ' || *end == '\t' || *end == '\n')) end++;
+  if (end == v || (end && *end) || !isfinite(x) || (sign ? !(x > 0) : !(x >= 0)))
+    bad_attribute(m, instance, attr, v, allowed);
+  return x;
+}
+
+/* qpos and dof addresses of the hinge named by attribute attr. */
+static void hinge(const mjModel* m, int instance, const char* attr, int required, int* iq,
+                  int* iv) {
+  const char* v = config(m, instance, attr);
+  *iq = *iv = -1;
+  if (!v) {
+    if (required) bad_attribute(m, instance, attr, "", "required, the name of a hinge joint");
+    return;
+  }
+  int id = mj_name2id(m, mjOBJ_JOINT, v);
+  if (id < 0 || m->jnt_type[id] != mjJNT_HINGE)
+    bad_attribute(m, instance, attr, v, "the name of a hinge joint of the model");
+  *iq = m->jnt_qposadr[id];
+  *iv = m->jnt_dofadr[id];
+}
+
+static int hd_nstate(const mjModel* m, int instance) { return 0; }
+
+static int hd_init(const mjModel* m, mjData* d, int instance) {
+  hd_gear g;
+  memset(&g, 0, sizeof(g));
+  hinge(m, instance, "motor", 1, &g.iq_t, &g.iv_t);
+  hinge(m, instance, "spring", 1, &g.iq_s, &g.iv_s);
+  hinge(m, instance, "slip", 0, &g.iq_z, &g.iv_z);
+  const char* curve = config(m, instance, "curve");
+  if (!curve || !strcmp(curve, "native")) g.whole_curve = 0;
+  else if (!strcmp(curve, "plugin")) g.whole_curve = 1;
+  else bad_attribute(m, instance, "curve", curve, "native (MuJoCo's joint stiffness and "
+                     "tendons carry T(s)) or plugin (the plugin applies the whole curve)");
+  double N = number(m, instance, "ratio", 1, 1, NULL);
+  double K1 = number(m, instance, "K1", 1, 1, NULL);
+  double K2 = number(m, instance, "K2", 1, 1, NULL);
+  double K3 = number(m, instance, "K3", 1, 1, NULL);
+  double T1 = number(m, instance, "T1", 1, 1, NULL);
+  double T2 = number(m, instance, "T2", 1, 1, NULL);
+  if (!(T2 > T1)) bad_attribute(m, instance, "T2", config(m, instance, "T2"), "a number > T1");
+  g.k1 = K1;
+  g.p1 = T1 / K1;
+  g.dk2 = K2 - K1;
+  g.p2 = g.p1 + (T2 - T1) / K2;
+  g.dk3 = K3 - K2;
+  int has_loss, has_k;
+  double loss = number(m, instance, "hysteresis_loss", 0, 0, &has_loss);
+  double k = number(m, instance, "hysteresis_stiffness", 0, 1, &has_k);
+  if (g.iq_z >= 0 && !(has_loss && has_k))
+    bad_attribute(m, instance, has_loss ? "hysteresis_stiffness" : "hysteresis_loss", "",
+                  "required with `slip` (the hysteresis element)");
+  if (g.iq_z < 0 && (has_loss || has_k))
+    bad_attribute(m, instance, "slip", "", "required with hysteresis_loss and "
+                  "hysteresis_stiffness: the name of the slider's hinge joint");
+  g.k = k;
+  g.F = 0.5 * K1 * loss;
+  int has_a2, has_a1;
+  g.a2 = number(m, instance, "transmission_error_input2", 0, 0, &has_a2);
+  g.a1 = number(m, instance, "transmission_error_output1", 0, 0, &has_a1);
+  if (has_a2 != has_a1)
+    bad_attribute(m, instance, has_a2 ? "transmission_error_output1"
+                                      : "transmission_error_input2", "",
+                  "required with the other transmission_error_* attribute");
+  g.te = has_a2 && has_a1;
+  g.n2 = 2.0 * N;
+  g.a2n2 = g.n2 * g.a2;
+  hd_gear* p = (hd_gear*)malloc(sizeof(hd_gear));
+  if (!p) return -1;
+  *p = g;
+  d->plugin_data[instance] = (uintptr_t)p;
+  return 0;
+}
+
+static void hd_destroy(mjData* d, int instance) {
+  free((void*)d->plugin_data[instance]);
+  d->plugin_data[instance] = 0;
+}
+
+static void hd_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, int instance) {}
+
+/* T(s) [Nm]: K1 s plus the two dead-band springs. */
+static double curve(const hd_gear* g, double s) {
+  double t = g->k1 * s;
+  double a = s < 0 ? -s : s;
+  if (a > g->p1) {
+    double e = g->dk2 * (a - g->p1);
+    if (a > g->p2) e += g->dk3 * (a - g->p2);
+    t += s > 0 ? e : -e;
+  }
+  return t;
+}
+
+static void hd_compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
+  const hd_gear* g = (const hd_gear*)d->plugin_data[instance];
+  const mjtNum* q = d->qpos;
+  mjtNum* out = d->qfrc_passive;
+  double s = q[g->iq_s], x = s, te = 0.0, de = 0.0, th = 0.0, x2 = 0.0;
+  if (g->te) {
+    th = q[g->iq_t];
+    x2 = g->n2 * th;                     /* 2 q_w */
+    te = g->a2 * sin(x2) + g->a1 * sin(th);
+    x = s + te;
+  }
+  double tx, dt;                         /* T(x) and the part of it MuJoCo lacks */
+  if (g->whole_curve) {
+    tx = curve(g, x);
+    dt = tx;
+  } else if (!g->te) {
+    tx = 0.0;                            /* x = s: MuJoCo's spring is the whole curve */
+    dt = 0.0;
+  } else if (-g->p1 < x && x < g->p1 && -g->p1 < s && s < g->p1) {
+    tx = g->k1 * x;                      /* both on the K1 line: T(x) - T(s) = K1 e */
+    dt = g->k1 * te;
+  } else {
+    tx = curve(g, x);
+    dt = tx - curve(g, s);
+  }
+  if (g->iv_z >= 0) {
+    double h = g->k * (x - q[g->iq_z]);
+    out[g->iv_s] -= dt + h;
+    out[g->iv_z] += h > g->F ? h - g->F : (h < -g->F ? h + g->F : 0.0);
+    tx += h;
+  } else {
+    out[g->iv_s] -= dt;
+  }
+  if (g->te) {
+    de = g->a2n2 * cos(x2) + g->a1 * cos(th);
+    out[g->iv_t] -= tx * de;
+  }
+}
+
+mjPLUGIN_LIB_INIT(ur5_hd_harmonic_drive) {
+  mjpPlugin plugin;
+  mjp_defaultPlugin(&plugin);
+  plugin.name = HD_PLUGIN_NAME;
+  plugin.capabilityflags = mjPLUGIN_PASSIVE;
+  plugin.nattribute = HD_NATTRIBUTE;
+  plugin.attributes = hd_attributes;
+  plugin.nstate = hd_nstate;
+  plugin.init = hd_init;
+  plugin.destroy = hd_destroy;
+  plugin.reset = hd_reset;
+  plugin.compute = hd_compute;
+  mjp_registerPlugin(&plugin);
+}
