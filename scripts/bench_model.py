@@ -7,20 +7,18 @@ Prints the median over repeated runs of:
   callback: the reference of every ratio;
 * ``k1_only``  -- the same with the tendon springs zeroed (linear K1 springs only: what the
   tendons cost);
-* ``callback`` -- the ``seed`` model with the exact-curve passive-force callback installed
-  (``Arm(spring="callback")``);
+* ``callback`` -- the ``seed`` model built with the curve in the gear plugin instead
+  (``build_model(robot, spring="callback")``);
 * ``native``   -- the ``seed`` model through ``Arm.step(20)`` once per 1 ms control period;
 * ``c_loop``   -- the ``seed`` model through ``mj_step(m, d, nstep=20)`` (MuJoCo's own loop);
 * ``full_no_te`` -- the ``full`` model without the transmission error (native damping, the
-  hysteresis elements' forces from the passive-force callback), ``mj_step`` loop;
+  hysteresis elements' forces from the gear plugin), ``mj_step`` loop;
 * ``full``     -- the ``full`` model (default fidelity: damping, hysteresis, transmission
-  error through the passive-force callback), ``mj_step`` loop inside ``Arm.stepping()``;
+  error through the gear plugin), ``mj_step`` loop;
 * ``full_c_loop`` -- the ``full`` model through ``Arm.step(20)`` (how the closed loop steps);
 
 and the ratios to ``bare`` measured in the same run (per run, then the median). Targets:
-callback / bare < 2.0, full / bare < 2.0. The callbacks are the compiled ones
-(:mod:`ur5_hd.native`) unless ``UR5_HD_CALLBACKS=python``: run it both ways to see what the
-compiled callbacks save.
+callback / bare < 2.0, full / bare <= 1.3.
 
 Run: ``python scripts/bench_model.py [--repeats 7] [--steps 4000]``
 """
@@ -64,7 +62,7 @@ def main() -> None:
     rng = np.random.default_rng(0)
     n = args.steps - args.steps % 20
     native = Arm(build_model(robot), robot, "native")
-    callback = Arm(build_model(robot), robot, "callback")
+    callback = Arm(build_model(robot, spring="callback"), robot, "callback")
     k1 = Arm(build_model(robot), robot, "native")
     k1.model.tendon_stiffness[:] = 0.0
     full_no_te = Arm(build_model(no_te), no_te)
@@ -74,9 +72,8 @@ def main() -> None:
     def py_loop(arm):
         def run():
             m, d = arm.model, arm.data
-            with arm.stepping():
-                for _ in range(n):
-                    mujoco.mj_step(m, d)
+            for _ in range(n):
+                mujoco.mj_step(m, d)
         return run
 
     def native_loop():
@@ -105,9 +102,9 @@ def main() -> None:
           f"timestep {robot.physics.timestep * 1e6:g} us {robot.physics.integrator}")
     for k in res:
         print(f"  {k:12s} median {med[k] * 1e6:7.2f} us/step   ratio to bare {ratios[k]:.2f}")
-    for key in ("callback", "full"):
-        verdict = "meets" if ratios[key] < 2.0 else "misses"
-        print(f"{key}/bare = {ratios[key]:.2f} ({verdict} the target < 2.0)")
+    for key, target in (("callback", 2.0), ("full", 1.3)):
+        verdict = "meets" if ratios[key] <= target else "misses"
+        print(f"{key}/bare = {ratios[key]:.2f} ({verdict} the target <= {target})")
     print(f"native Arm.step(20)/bare = {ratios['native']:.2f}")
 
 

@@ -1,6 +1,7 @@
 #!/usr/bin/env python
-"""Speed of the closed-loop simulation (target: real-time factor >= 15, ratio to bare
-MuJoCo stepping <= 2.5, see the README's table of measured figures).
+"""Speed of the closed-loop simulation (targets: ratio to bare MuJoCo stepping <= 1.15 at
+both accuracies, real-time factor >= 20 with ``--set simulation.accuracy=fast``, best of the
+repeats; see the README's table of measured figures).
 
 Prints, for the default scenario (the start ramp + 2 laps), the median over ``--repeat`` runs
 of the wall time of the closed-loop loop, its real-time factor, and the ratio to bare MuJoCo
@@ -64,14 +65,13 @@ def main() -> None:
         if args.compare:
             cmp_t.append(run_loop(cfg2, des2))
         # bare MuJoCo: same model, same start, same steps, torques fixed, no Python control
-        arm2 = Arm(build_model(cfg.robot), cfg.robot, cfg.simulation.spring)
+        arm2 = Arm(build_model(cfg.robot, spring=cfg.simulation.spring), cfg.robot)
         S.initial_state(arm2, des.feedforward, cfg.simulation.initial_state)
         m, d = arm2.model, arm2.data
         d.ctrl[arm2.actuator] = des.feedforward.u_hold[0]
         t0 = time.perf_counter()
-        with arm2.stepping():
-            for _ in range(n):
-                mujoco.mj_step(m, d, des.nsub)
+        for _ in range(n):
+            mujoco.mj_step(m, d, des.nsub)
         bare_t.append(time.perf_counter() - t0)
     sim_time = n * cfg.control_period
     lm, bm = statistics.median(loop_t), statistics.median(bare_t)
@@ -80,7 +80,7 @@ def main() -> None:
           f"({cfg.robot.physics.timestep * 1e6:g} us) = {sim_time:.3f} s simulated; "
           f"{args.repeat} repeats")
     print(f"closed loop     median {lm:.3f} s  (min {min(loop_t):.3f}, max {max(loop_t):.3f})"
-          f"  real-time factor {sim_time / lm:.2f}")
+          f"  real-time factor {sim_time / lm:.2f} (best {sim_time / min(loop_t):.2f})")
     print(f"bare mj_step    median {bm:.3f} s  real-time factor {sim_time / bm:.2f}"
           f"  ({bm / (n * des.nsub) * 1e6:.2f} us per physics step)")
     print(f"ratio loop / bare: median {statistics.median(ratios):.3f} "

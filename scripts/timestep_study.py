@@ -99,8 +99,7 @@ def mode_frequencies(robot, dt: float, integrator: str, shapes) -> np.ndarray:
         arm.data.qvel[:] = 0
         if arm.slip_qpos is not None:
             arm.data.qpos[arm.slip_qpos] = arm.true_torsion
-        with arm.stepping():
-            mujoco.mj_forward(arm.model, arm.data)
+        mujoco.mj_forward(arm.model, arm.data)
         k = int(np.argmax(np.abs(shape[arm.spring_dof])))
         n = int(12 / f0 / dt)
         s = np.empty(n)

@@ -1,8 +1,7 @@
 """The reference run of tests/fixtures/metrics_report_default.json and its comparison.
 
 The fixture is the metrics.json of ``ur5-hd simulate --no-plots`` of the report's model
-(``robot.fidelity=seed``, the controller's gravity from the model) on the Python callbacks,
-and records the engine that made it (``engine``: versions and force implementation). A
+(``robot.fidelity=seed``, the controller's gravity from the model), and records the engine that made it (``engine``: versions and force implementation). A
 run on the same engine must reproduce it bit for bit; on another engine (a MuJoCo, NumPy or
 SciPy release, another Python) the same sums in another order move it by round-off, so the
 comparison is to :data:`ROUND_OFF` relative and says so.
@@ -25,8 +24,8 @@ FIXTURE = Path(__file__).parent / "fixtures" / "metrics_report_default.json"
 
 #: the reference scenario: the report's gear, MuJoCo's exact gravity in the controller
 OVERRIDES = ("robot.fidelity=seed", "identification.gravity_source=model")
-#: the force implementation of the reference run (the computation that wrote the fixture)
-ENV = {"UR5_HD_CALLBACKS": "python"}
+#: environment of the reference run (none needed: the forces are the model's plugin)
+ENV: dict[str, str] = {}
 #: relative bound of a comparison across engines: round-off of a 5 s closed loop (its
 #: differences between MuJoCo releases are about 1e-13)
 ROUND_OFF = 1e-9

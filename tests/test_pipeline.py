@@ -91,9 +91,7 @@ def test_phase_fit_with_one_pose_is_that_pose():
 @pytest.fixture(scope="module")
 def default_runs(tmp_path_factory):
     """``ur5-hd simulate --no-plots`` of the default scenario, with the measured gravity (the
-    default) and with ``identification.gravity_source=model``, on the Python callbacks:
-    the computation that wrote the fixture (the compiled controller sums in another order,
-    tests/test_native.py holds it to round-off)."""
+    default) and with ``identification.gravity_source=model``."""
     base = tmp_path_factory.mktemp("pipeline")
     mp = pytest.MonkeyPatch()
     for k, v in reference_run.ENV.items():

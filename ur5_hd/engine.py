@@ -16,14 +16,13 @@ import scipy
 
 
 def forces() -> str:
-    """The implementation of the gear's passive forces and the state feedback that
-    :func:`ur5_hd.simulation.simulate` uses in this process: ``compiled callbacks <library>``
-    (the library's file name is a digest of its source, MuJoCo's version and the platform)
-    or ``python callbacks``."""
-    from ur5_hd import native
+    """The implementation of the gear's passive forces: the MuJoCo plugin and its library
+    (``plugin ur5_hd.harmonic_drive <library>``; the library's file name is a digest of its
+    source, MuJoCo's version, the platform and the compiler). The state feedback is the
+    package's one Python law (:class:`ur5_hd.control.controller.Controller`)."""
+    from ur5_hd.gear import plugin
 
-    lib = native.library()
-    return f"compiled callbacks {lib.path.name}" if lib is not None else "python callbacks"
+    return f"plugin {plugin.NAME} {plugin.load().name}"
 
 
 def record() -> dict[str, str]:
