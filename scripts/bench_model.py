@@ -20,7 +20,7 @@ Prints the median over repeated runs of:
 and the ratios to ``bare`` measured in the same run (per run, then the median). Targets:
 callback / bare < 2.0, full / bare <= 1.3.
 
-Run: ``python scripts/bench_model.py [--repeats 7] [--steps 4000]``
+Run: ``python scripts/bench_model.py [--repeats 7] [--steps 4000] [--clock wall|cpu]``
 """
 
 from __future__ import annotations
@@ -44,17 +44,20 @@ def _excite(arm: Arm, rng: np.random.Generator) -> None:
     arm.set_motor_torque(rng.uniform(-0.05, 0.05, arm.n))
 
 
-def _time_loop(fn, nstep: int) -> float:
-    t0 = time.perf_counter()
+def _time_loop(fn, nstep: int, clock=time.perf_counter) -> float:
+    t0 = clock()
     fn()
-    return (time.perf_counter() - t0) / nstep
+    return (clock() - t0) / nstep
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--steps", type=int, default=4000, help="physics steps per timed run")
+    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                    help="cpu: the process's CPU time (a machine shared with other work)")
     args = ap.parse_args()
+    clock = time.perf_counter if args.clock == "wall" else time.process_time
     full_robot = load_robot()
     robot = dataclasses.replace(full_robot, fidelity="seed")
     no_te = dataclasses.replace(full_robot, hd_effects=dataclasses.replace(
@@ -95,10 +98,10 @@ def main() -> None:
     for _ in range(args.repeats):
         for key, arm, fn in cases:
             _excite(arm, rng)
-            res[key].append(_time_loop(fn, n))
+            res[key].append(_time_loop(fn, n, clock))
     med = {k: float(np.median(v)) for k, v in res.items()}
     ratios = {k: float(np.median(np.array(res[k]) / np.array(res["bare"]))) for k in res}
-    print(f"flexible model, {n} steps per run, {args.repeats} runs, "
+    print(f"flexible model, {n} steps per run, {args.repeats} runs, {args.clock} clock, "
           f"timestep {robot.physics.timestep * 1e6:g} us {robot.physics.integrator}")
     for k in res:
         print(f"  {k:12s} median {med[k] * 1e6:7.2f} us/step   ratio to bare {ratios[k]:.2f}")

@@ -15,6 +15,10 @@ overrides added (e.g. the encoders, Kalman filter and delay:
 with the first in every repeat, and prints the ratio of the two loops' wall times
 (per repeat and of the medians).
 
+``--clock cpu`` times with the process's CPU time instead of the wall clock: on a machine
+shared with other work the wall clock counts the time the scheduler gives to others, the
+CPU time only this process's own work (both loops are single-threaded).
+
     python scripts/bench_simulate.py [--repeat 5] [--set key=value ...] [--compare key=value ...]
 """
 
@@ -39,7 +43,9 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--set", dest="overrides", action="append", default=[])
     ap.add_argument("--compare", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall")
     args = ap.parse_args()
+    clock = time.perf_counter if args.clock == "wall" else time.process_time
     sc = load_scenario(None, args.overrides)
     cfg = sc.config
     inp = pipeline.inputs(cfg)
@@ -55,10 +61,12 @@ def main() -> None:
     def run_loop(c, d):
         arm, ctl = S.loop_controller(c, d)
         S.initial_state(arm, d.feedforward, c.simulation.initial_state)
+        t0 = clock()
         res = S.closed_loop(arm, ctl, d.nsub, c.simulation.divergence_error,
                             lead=S.velocity_lead(c.robot.physics))
+        t = clock() - t0
         assert res.failure is None, res.failure
-        return res.wall
+        return res.wall if args.clock == "wall" else t
 
     for _ in range(args.repeat):
         loop_t.append(run_loop(cfg, des))
@@ -69,16 +77,16 @@ def main() -> None:
         S.initial_state(arm2, des.feedforward, cfg.simulation.initial_state)
         m, d = arm2.model, arm2.data
         d.ctrl[arm2.actuator] = des.feedforward.u_hold[0]
-        t0 = time.perf_counter()
+        t0 = clock()
         for _ in range(n):
             mujoco.mj_step(m, d, des.nsub)
-        bare_t.append(time.perf_counter() - t0)
+        bare_t.append(clock() - t0)
     sim_time = n * cfg.control_period
     lm, bm = statistics.median(loop_t), statistics.median(bare_t)
     ratios = [a / b for a, b in zip(loop_t, bare_t)]
     print(f"default scenario: {n} control periods x {des.nsub} physics steps "
           f"({cfg.robot.physics.timestep * 1e6:g} us) = {sim_time:.3f} s simulated; "
-          f"{args.repeat} repeats")
+          f"{args.repeat} repeats, {args.clock} clock")
     print(f"closed loop     median {lm:.3f} s  (min {min(loop_t):.3f}, max {max(loop_t):.3f})"
           f"  real-time factor {sim_time / lm:.2f} (best {sim_time / min(loop_t):.2f})")
     print(f"bare mj_step    median {bm:.3f} s  real-time factor {sim_time / bm:.2f}"

@@ -1,4 +1,10 @@
-"""Harmonic Drive physics (seed section 2), derived in one place.
+"""Harmonic Drive physics (seed section 2), derived in one place: the vectorised numpy
+reference of every effect.
+
+What runs inside MuJoCo's step is the model built from these numbers (:mod:`ur5_hd.model`):
+MuJoCo's own elements and the gear plugin (:mod:`ur5_hd.gear`, ``hd_gear.c``) for the forces
+they lack. This module serves the analysis (quasi-static loops, linear models, the
+frequency model, reading a recorded run) and is the oracle the tests hold the plugin to.
 
 Each joint's gear is a wave generator (rotor, motor angle ``q_w``) reduced by ``N`` to the
 flexspline, whose output angle ``q_w / N`` drives the link angle ``q_i`` through a torsional
