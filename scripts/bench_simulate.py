@@ -5,9 +5,11 @@ repeats; see the README's table of measured figures).
 
 Prints, for the default scenario (the start ramp + 2 laps), the median over ``--repeat`` runs
 of the wall time of the closed-loop loop, its real-time factor, and the ratio to bare MuJoCo
-stepping of the same flexible model for the same number of physics steps without control
-(one ``mj_step(nstep)`` call per control period, as the loop does), measured in the same run.
-Inputs (trajectory, identification) come from the cache; the design is not timed.
+stepping of the same model along the same path: the loop's own motor torques replayed, one
+``mj_step(m, d, nsub)`` call per control period with the period's torques written into
+``ctrl`` and no controller (so the physics, the friction constraints' sticking and sliding
+included, is the loop's step for step), measured in the same run. Inputs (trajectory,
+identification) come from the cache; the design is not timed.
 
 ``--compare key=value`` (repeatable) also times a second loop, the scenario with those
 overrides added (e.g. the encoders, Kalman filter and delay:
@@ -29,13 +31,12 @@ import statistics
 import time
 
 import mujoco
+import numpy as np
 
 from ur5_hd import pipeline
 from ur5_hd import simulation as S
-from ur5_hd.arm import Arm
 from ur5_hd.config import load_scenario
 from ur5_hd.control.design import design
-from ur5_hd.model import build_model
 
 
 def main() -> None:
@@ -66,21 +67,25 @@ def main() -> None:
                             lead=S.velocity_lead(c.robot.physics))
         t = clock() - t0
         assert res.failure is None, res.failure
-        return res.wall if args.clock == "wall" else t
+        return (res.wall if args.clock == "wall" else t), res, arm
 
     for _ in range(args.repeat):
-        loop_t.append(run_loop(cfg, des))
+        t, res, arm = run_loop(cfg, des)
+        loop_t.append(t)
         if args.compare:
-            cmp_t.append(run_loop(cfg2, des2))
-        # bare MuJoCo: same model, same start, same steps, torques fixed, no Python control
-        arm2 = Arm(build_model(cfg.robot, spring=cfg.simulation.spring), cfg.robot)
+            cmp_t.append(run_loop(cfg2, des2)[0])
+        # bare MuJoCo: the loop's model, start and torques, replayed without a controller
+        arm2, _ = S.loop_controller(cfg, des)
         S.initial_state(arm2, des.feedforward, cfg.simulation.initial_state)
         m, d = arm2.model, arm2.data
-        d.ctrl[arm2.actuator] = des.feedforward.u_hold[0]
+        ctrl, act, nsub, step = d.ctrl, arm2.actuator, des.nsub, mujoco.mj_step
+        tau = res.tau_w
         t0 = clock()
-        for _ in range(n):
-            mujoco.mj_step(m, d, des.nsub)
+        for k in range(n):
+            ctrl[act] = tau[k]
+            step(m, d, nsub)
         bare_t.append(clock() - t0)
+        assert np.array_equal(d.qpos, arm.data.qpos)     # the same path, step for step
     sim_time = n * cfg.control_period
     lm, bm = statistics.median(loop_t), statistics.median(bare_t)
     ratios = [a / b for a, b in zip(loop_t, bare_t)]
