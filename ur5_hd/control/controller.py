@@ -46,5 +46,5 @@ class Controller:
         """Motor torques tau_w (6,) [Nm, motor side] for period k at state z (written into
         ``out`` when given: the closed loop's preallocated row)."""
         if out is None:
-            return self.offset[k] - self.Kc @ z
+            out = np.empty(self.Kc.shape[0])
         return np.subtract(self.offset[k], np.matmul(self.Kc, z, out=self._kz), out=out)
