@@ -96,11 +96,9 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
     digital = getattr(controller, "digital", False)   # encoders + estimator + delay
     if digital:
         controller.reset()
-    act = arm.actuator
-    ctrl_slice = (slice(int(act[0]), int(act[0]) + N_JOINTS)
-                  if np.array_equal(act, np.arange(act[0], act[0] + N_JOINTS)) else act)
+    ctrl_slice = _as_slice(arm.actuator)
     q_des = controller.ff.q_des
-    mq, sq = arm.motor_qpos, arm.spring_qpos
+    mq, sq = _as_slice(arm.motor_qpos), _as_slice(arm.spring_qpos)
     warn = [d.warning[w] for w in _BAD_WARNINGS]
     failure = None
     every = max(1, n // 200)
@@ -140,6 +138,16 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
     done = n if failure is None else failure[3]
     sat = controller.saturated.copy() if digital else None
     return LoopResult(Z[:done], U[:done], done, wall, failure and failure[:3], sat)
+
+
+def _as_slice(index: np.ndarray):
+    """``index`` as a slice when it is an evenly spaced increasing run (a view instead of a
+    gather in the per-period work), else itself."""
+    index = np.asarray(index)
+    step = int(index[1] - index[0]) if index.size > 1 else 1
+    if step > 0 and np.array_equal(index, index[0] + step * np.arange(index.size)):
+        return slice(int(index[0]), int(index[-1]) + 1, step)
+    return index
 
 
 def _failure(k, t, e, u, warn, limit):
