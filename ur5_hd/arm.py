@@ -59,12 +59,13 @@ class FlangePose(NamedTuple):
 class Arm:
     """A flexible UR5 model with its data and the report's state variables.
 
-    Works on any model made of the arm's drive joints (``motor{i}``/``spring{i}`` with the
-    ``spring{i}_k2``/``_k3`` tendons, and ``slip{i}`` with hysteresis): the full arm of
+    Works on any model made of the arm's drive joints (``motor{i}``/``spring{i}``, ``slip{i}``
+    with hysteresis, and their gear plugin instances ``gear{i}``): the full arm of
     :func:`ur5_hd.model.build_model` (six joints) or a one-drive rig of
     :func:`ur5_hd.model.build_drive_rig`; :attr:`joints` lists the 0-based arm joints present
     and every per-joint array has that length. The model must have been built with
-    ``robot``'s flexspline effects (``robot.effects``)."""
+    ``robot``'s flexspline effects (``robot.effects``); ``spring`` (optional) is checked
+    against the model's realisation of the curve (:attr:`spring_mode`)."""
 
     def __init__(self, model: mujoco.MjModel, robot: RobotConfig,
                  spring: SpringMode | None = None, data: mujoco.MjData | None = None):
