@@ -1,4 +1,10 @@
-"""Harmonic Drive physics (seed section 2), derived in one place.
+"""Harmonic Drive physics (seed section 2), derived in one place: the vectorised numpy
+reference of every effect.
+
+What runs inside MuJoCo's step is the model built from these numbers (:mod:`ur5_hd.model`):
+MuJoCo's own elements and the gear plugin (:mod:`ur5_hd.gear`, ``hd_gear.c``) for the forces
+they lack. This module serves the analysis (quasi-static loops, linear models, the
+frequency model, reading a recorded run) and is the oracle the tests hold the plugin to.
 
 Each joint's gear is a wave generator (rotor, motor angle ``q_w``) reduced by ``N`` to the
 flexspline, whose output angle ``q_w / N`` drives the link angle ``q_i`` through a torsional
@@ -44,7 +50,7 @@ section 2.1 but models only the stiffness curve):
   integrates: the slider angle is the ``qpos`` of a hinge (``slip{i}``, :mod:`ur5_hd.model`),
   so ``mj_step``, ``mjd_transitionFD`` and reruns include it; the element's forces (h on the
   torsion, the dead zone ``h - F sat(h/F)`` on the slider: zero while it sticks) come from
-  the passive-force callback of :class:`ur5_hd.arm.Arm`. Generalised Maxwell-slip (several
+  the gear plugin (:mod:`ur5_hd.gear`, ``hd_gear.c``). Generalised Maxwell-slip (several
   elements) would round the loop's corners at the cost of one state each.
 
 Datasheet definitions (Harmonic Drive AG, Table 21; input locked, torque applied at the
