@@ -44,7 +44,7 @@ LAYERS: tuple[tuple[tuple[str, ...], ...], ...] = (
     (("ur5_hd.config.overrides",),),
     (("ur5_hd.config.scenario", "ur5_hd.config"),),
     (("ur5_hd.timing", "ur5_hd.trajectory", "ur5_hd.metrics"),),
-    (("ur5_hd.harmonic_drive", "ur5_hd.native", "ur5_hd.gear"),),
+    (("ur5_hd.harmonic_drive", "ur5_hd.gear"),),
     (("ur5_hd.model", "ur5_hd.pose_ik"),),
     (("ur5_hd.arm", "ur5_hd.modal", "ur5_hd.ik"),),
     (("ur5_hd.identification",), ("ur5_hd.control",)),
