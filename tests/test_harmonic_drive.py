@@ -273,3 +273,21 @@ def test_above_breakaway_the_rotor_accelerates_as_newton_says(coulomb_rig, sign)
     t = (np.arange(qw.size) + 1) * dt
     acc_out = 2 * np.polyfit(t, qw / N, 2)[0]
     assert acc_out == pytest.approx((N * tau - C) / (N**2 * Jin + 0.2), rel=0.02)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 5, 64, 1000, 4097])
+def test_clamp_scan_is_the_sample_by_sample_play_operator(n):
+    """The slider's play operator evaluated at once equals the recursion z_i = min(max(z_{i-1},
+    x_i - w), x_i + w) written out sample by sample, exactly (min and max round nothing), for
+    random walks wider and narrower than the play band and any initial slider angle."""
+    from ur5_hd.harmonic_drive import clamp_scan
+
+    rng = np.random.default_rng(n)
+    for scale, w in ((1e-3, 2e-3), (1e-3, 1e-5), (0.0, 1e-3)):
+        x = np.cumsum(rng.standard_normal(n)) * scale
+        for z0 in (float(x[0]), 0.5, -0.5):
+            z, zi = np.empty(n), z0
+            for i in range(n):
+                zi = min(max(zi, x[i] - w), x[i] + w)
+                z[i] = zi
+            np.testing.assert_array_equal(clamp_scan(z0, x - w, x + w), z)

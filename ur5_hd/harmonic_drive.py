@@ -225,16 +225,29 @@ class MaxwellSlip:
         x[0], a relaxed element) is the state before the first sample."""
         x = np.atleast_1d(np.asarray(x, dtype=float))
         w = self.play_width
-        z = np.empty_like(x)
-        zi = float(x[0] if z0 is None else z0)
-        for i, xi in enumerate(x.tolist()):
-            zi = min(max(zi, xi - w), xi + w)
-            z[i] = zi
-        return z
+        return clamp_scan(float(x[0] if z0 is None else z0), x - w, x + w)
 
     def torque(self, x, z) -> np.ndarray:
         """Element torque on the link h = k (x - z) [Nm]."""
         return self.stiffness * (np.asarray(x, dtype=float) - np.asarray(z, dtype=float))
+
+
+def clamp_scan(z0: float, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """``z[i] = min(max(z[i-1], lo[i]), hi[i])`` from ``z[-1] = z0`` (``lo <= hi``), for every i
+    at once: the composition of two clamps is a clamp, (lo1, hi1) then (lo2, hi2) being
+    ``(clamp(lo1, lo2, hi2), clamp(hi1, lo2, hi2))``, so the prefix compositions follow from a
+    doubling scan in log2(n) vector steps. Only min and max are taken, which round nothing:
+    the result equals the sample-by-sample recursion exactly."""
+    a = np.array(lo, dtype=float)
+    b = np.array(hi, dtype=float)
+    d = 1
+    while d < len(a):
+        # compose the prefix ending d samples earlier with the one ending here
+        a_new = np.minimum(np.maximum(a[:-d], a[d:]), b[d:])
+        b[d:] = np.minimum(np.maximum(b[:-d], a[d:]), b[d:])
+        a[d:] = a_new
+        d *= 2
+    return np.minimum(np.maximum(z0, a), b)
 
 
 @dataclass(frozen=True)
