@@ -174,7 +174,7 @@ control:
   compensate: {damping: true, hysteresis: true, transmission_error: true}
 
 simulation:
-  spring: native                     # native (C) | callback (Python passive force), same physics
+  spring: native                     # native (MuJoCo's joint stiffness and tendons) | callback (the gear plugin's whole curve), same physics
   initial_state: reference           # reference (on the reference, real-curve torsion) | rest (zero torsion)
   steady_state_after_laps:
     value: 1.0

@@ -1,8 +1,8 @@
 """The reference run of tests/fixtures/metrics_report_default.json and its comparison.
 
 The fixture is the metrics.json of ``ur5-hd simulate --no-plots`` of the report's model
-(``robot.fidelity=seed``, the controller's gravity from the model), and records the engine that made it (``engine``: versions and force implementation). A
-run on the same engine must reproduce it bit for bit; on another engine (a MuJoCo, NumPy or
+(``robot.fidelity=seed``, the controller's gravity from the model), and records the engine
+that made it (``engine``: versions and force implementation). A run on the same engine must reproduce it bit for bit; on another engine (a MuJoCo, NumPy or
 SciPy release, another Python) the same sums in another order move it by round-off, so the
 comparison is to :data:`ROUND_OFF` relative and says so.
 
@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
 import tempfile
 from pathlib import Path
@@ -24,8 +23,6 @@ FIXTURE = Path(__file__).parent / "fixtures" / "metrics_report_default.json"
 
 #: the reference scenario: the report's gear, MuJoCo's exact gravity in the controller
 OVERRIDES = ("robot.fidelity=seed", "identification.gravity_source=model")
-#: environment of the reference run (none needed: the forces are the model's plugin)
-ENV: dict[str, str] = {}
 #: relative bound of a comparison across engines: round-off of a 5 s closed loop (its
 #: differences between MuJoCo releases are about 1e-13)
 ROUND_OFF = 1e-9
@@ -86,7 +83,6 @@ def assert_reproduces(got: dict, ref: dict, sections) -> None:
 
 def main() -> int:
     """Run the reference scenario on its force implementation and write the fixture."""
-    os.environ.update(ENV)
     from ur5_hd.cli import main as cli
 
     with tempfile.TemporaryDirectory() as d:

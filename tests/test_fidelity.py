@@ -39,8 +39,6 @@ def test_bad_fidelity_values_name_the_key(item, key):
 
 
 def test_seed_fidelity_reproduces_the_report_model_run(tmp_path, capsys, monkeypatch):
-    for k, v in reference_run.ENV.items():
-        monkeypatch.setenv(k, v)
     out = tmp_path / "seed"
     assert main(reference_run.argv(out)) == 0
     got = json.loads((out / "metrics.json").read_text())

@@ -93,17 +93,11 @@ def default_runs(tmp_path_factory):
     """``ur5-hd simulate --no-plots`` of the default scenario, with the measured gravity (the
     default) and with ``identification.gravity_source=model``."""
     base = tmp_path_factory.mktemp("pipeline")
-    mp = pytest.MonkeyPatch()
-    for k, v in reference_run.ENV.items():
-        mp.setenv(k, v)
     # the reference run, and the same with the default (measured) gravity
     measured = reference_run.argv(base / "measured", [s for s in reference_run.OVERRIDES
                                                       if "gravity_source" not in s])
-    try:
-        for name, argv in (("measured", measured), ("model", reference_run.argv(base / "model"))):
-            assert main(argv) == 0
-    finally:
-        mp.undo()
+    for name, argv in (("measured", measured), ("model", reference_run.argv(base / "model"))):
+        assert main(argv) == 0
     return {name: json.loads((base / name / "metrics.json").read_text())
             for name in ("measured", "model")}
 

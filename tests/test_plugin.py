@@ -239,6 +239,36 @@ def _pd_controller(arm, n):
     return traj, ff, Controller(arm, K, ff)
 
 
+def test_pickled_and_state_restored_data_keep_their_own_gear(robot):
+    """An mjData pickled and unpickled (a process pool's or Dask's copy) and one restored
+    from mj_getState / mj_setState step as the original, and dropping the copy leaves the
+    original intact: every instance's parameters travel in the data's plugin_state, nothing
+    on the heap is shared between copies."""
+    import gc
+    import pickle
+
+    arm = Arm(build_model(robot), robot)
+    _open_loop_state(arm)
+    m, d = arm.model, arm.data
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    state = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, state, spec)
+    copy = pickle.loads(pickle.dumps(d))
+    restored = mujoco.MjData(m)
+    mujoco.mj_setState(m, restored, state, spec)
+    for other in (copy, restored):
+        mujoco.mj_step(m, other, 20)
+    copied = copy.qpos.copy()
+    assert np.abs(d.plugin_state).max() > 0                     # the parameters travel
+    np.testing.assert_array_equal(copy.plugin_state, d.plugin_state)
+    del copy
+    gc.collect()
+    mujoco.mj_step(m, d, 20)
+    np.testing.assert_array_equal(copied, d.qpos)
+    np.testing.assert_array_equal(restored.qpos, d.qpos)
+    np.testing.assert_array_equal(restored.qfrc_passive, d.qfrc_passive)
+
+
 def _bad_instance_xml(attr: str, value: str) -> str:
     xml = REPO_MODEL.read_text()
     head, rest = xml.split('<instance name="gear2">', 1)
@@ -252,7 +282,7 @@ def _bad_instance_xml(attr: str, value: str) -> str:
 
 @pytest.mark.parametrize("attr, value, allowed", [
     ("K1", "-3", "> 0"), ("hysteresis_loss", "abc", ">= 0"), ("slip", "link3", "hinge"),
-    ("curve", "tendon", "native"), ("T2", "1.0", "T1")])
+    ("curve", "tendon", "native"), ("T2", "1.0", "T1"), ("spring", "motor2", "other than")])
 def test_a_bad_attribute_is_one_line_naming_it(tmp_path, attr, value, allowed):
     path = tmp_path / "bad.xml"
     path.write_text(_bad_instance_xml(attr, value))
@@ -262,6 +292,18 @@ def test_a_bad_attribute_is_one_line_naming_it(tmp_path, attr, value, allowed):
     assert "\n" not in msg
     assert f"'gear2'" in msg and f"attribute '{attr}'" in msg and value in msg \
         and allowed in msg, msg
+
+
+def test_a_missing_attribute_is_one_line_naming_it(tmp_path):
+    import re
+
+    path = tmp_path / "missing.xml"
+    path.write_text(re.sub(r'(<instance name="gear2">.*?)<config key="K2" value="[^"]*" />',
+                           r"\1", REPO_MODEL.read_text(), count=1, flags=re.S))
+    with pytest.raises(ModelError) as exc:
+        load_model(path)
+    msg = str(exc.value)
+    assert "\n" not in msg and "'gear2'" in msg and "attribute 'K2' is missing" in msg, msg
 
 
 def test_an_unknown_attribute_is_one_line_naming_it(tmp_path):
@@ -301,13 +343,14 @@ def test_a_missing_compiler_is_one_clear_line(monkeypatch, tmp_path):
     assert "no-such-cc" in msg and "\n" not in msg and gear_plugin.NAME in msg
 
 
-def test_the_plugin_is_registered_by_import_mujoco():
-    """The package's `mujoco.plugins` entry point: a fresh process that only imports mujoco
-    opens models/ur5.xml."""
+def test_the_plugin_is_registered_by_import_mujoco(tmp_path):
+    """The package's `mujoco.plugins` entry point: a fresh process that only imports mujoco,
+    a user's script outside the repository, opens models/ur5.xml."""
     code = ("import mujoco\n"
             f"m = mujoco.MjModel.from_xml_path({str(REPO_MODEL)!r})\n"
             "print(m.nplugin)\n")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                       cwd=tmp_path)
     assert r.returncode == 0 and r.stdout.strip() == "6", r.stderr
 
 

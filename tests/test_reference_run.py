@@ -9,7 +9,7 @@ import pytest
 
 import reference_run
 
-ENGINE = {"mujoco": "4.2.0", "numpy": "2.4.6", "forces": "python callbacks"}
+ENGINE = {"mujoco": "4.2.0", "numpy": "2.4.6", "forces": "mujoco"}
 
 
 def _record(x: float, engine=ENGINE) -> dict:

@@ -14,21 +14,26 @@ import mujoco
 import numpy as np
 import scipy
 
-
-def forces() -> str:
-    """The implementation of the gear's passive forces: the MuJoCo plugin and its library
-    (``plugin ur5_hd.harmonic_drive <library>``; the library's file name is a digest of its
-    source, MuJoCo's version, the platform and the compiler). The state feedback is the
-    package's one Python law (:class:`ur5_hd.control.controller.Controller`)."""
-    from ur5_hd.gear import plugin
-
-    return f"plugin {plugin.NAME} {plugin.load().name}"
+from ur5_hd.config import N_JOINTS, RobotConfig
+from ur5_hd.gear import plugin
+from ur5_hd.model import gear_plugin_config
 
 
-def record() -> dict[str, str]:
-    """The engine of a run made in this process, for ``metrics.json``."""
+def forces(robot: RobotConfig, spring: str = "native") -> str:
+    """What computes the gear's forces in the model of ``robot`` (``spring`` as in
+    :data:`ur5_hd.model.SPRING_MODES`): MuJoCo alone (the ``seed`` gear on the native spring
+    has no plugin instance) or MuJoCo with the gear plugin, named by a digest of its C source
+    (:func:`ur5_hd.gear.plugin.source_digest`). The state feedback is the package's one
+    Python law (:class:`ur5_hd.control.controller.Controller`)."""
+    if not any(gear_plugin_config(robot, i, spring) for i in range(N_JOINTS)):
+        return "mujoco"
+    return f"mujoco + plugin {plugin.NAME} source {plugin.source_digest()}"
+
+
+def record(robot: RobotConfig, spring: str = "native") -> dict[str, str]:
+    """The engine of a run of ``robot``'s model made in this process, for ``metrics.json``."""
     from ur5_hd import __version__
 
     return {"ur5_hd": __version__, "mujoco": mujoco.__version__, "numpy": np.__version__,
             "scipy": scipy.__version__, "python": platform.python_version(),
-            "machine": platform.machine(), "forces": forces()}
+            "machine": platform.machine(), "forces": forces(robot, spring)}

@@ -193,7 +193,7 @@ def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False
                     "real_time_factor": sim_time / loop.wall if loop.wall > 0 else None,
                     "physics_steps_per_period": des.nsub,
                     "physics_timestep_s": config.robot.physics.timestep},
-         "engine": engine.record(),
+         "engine": engine.record(config.robot, config.simulation.spring),
          "controller": design_summary(des, inp.J_identified),
          "gravity": g.summary,
          **loop_metrics(config, loop)}

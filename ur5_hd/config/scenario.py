@@ -364,7 +364,8 @@ class ControlConfig:
 class SimulationConfig:
     """Closed-loop simulation; see :mod:`ur5_hd.simulation`.
 
-    ``spring``: the native (C) or callback realisation of the K1/K2/K3 curve (same physics).
+    ``spring``: the K1/K2/K3 curve as MuJoCo's joint stiffness and tendons (native) or in the
+    gear plugin (callback); the same physics.
     ``initial_state``: start on the reference (link angle and speed of the reference at
     t = 0, with the torsion the real K1/K2/K3 curve needs for the feedforward's link torque)
     or at ``rest`` (link on the reference, zero torsion). Steady state is the part of the

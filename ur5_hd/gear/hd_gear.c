@@ -17,9 +17,12 @@
  * both transmission_error_* attributes are given, the element when `slip` is.
  *
  * Attributes are named like the robot config's gear keys (configs/ur5.yaml, SI units).
- * Per-instance data (parameters and qpos / dof addresses) lives in mjData.plugin_data;
- * the plugin keeps no other state. A bad attribute stops the model's mjData creation with
- * mju_error naming the instance, the attribute, its value and what is allowed. */
+ * Each instance's parameters and qpos / dof addresses, parsed from its attributes, are its
+ * block of mjData.plugin_state (rewritten by every reset), so every copy of an mjData
+ * (mj_copyData, pickling, mj_getState / mj_setState, rollout) carries them and no heap data
+ * is shared between copies; the plugin keeps nothing else. A bad attribute stops the
+ * model's mjData creation with mju_error naming the instance, the attribute, its value and
+ * what is allowed. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -45,6 +48,9 @@ typedef struct {
   double a2, a1, n2, a2n2;                /* e = a2 sin(n2 theta) + a1 sin(theta), n2 = 2N */
 } hd_gear;
 
+/* mjtNum slots of an instance's plugin_state that hold its hd_gear */
+#define HD_NSTATE ((int)((sizeof(hd_gear) + sizeof(mjtNum) - 1) / sizeof(mjtNum)))
+
 static const char* instance_name(const mjModel* m, int instance) {
   return m->names + m->name_pluginadr[instance];
 }
@@ -55,6 +61,14 @@ static void bad_attribute(const mjModel* m, int instance, const char* attr, cons
   char msg[512];
   snprintf(msg, sizeof(msg), "%s instance '%s': attribute '%s' = '%s' is not allowed: %s",
            HD_PLUGIN_NAME, instance_name(m, instance), attr, value ? value : "", allowed);
+  mju_error("%s", msg);
+}
+
+static void missing_attribute(const mjModel* m, int instance, const char* attr,
+                              const char* allowed) {
+  char msg[512];
+  snprintf(msg, sizeof(msg), "%s instance '%s': attribute '%s' is missing (required: %s)",
+           HD_PLUGIN_NAME, instance_name(m, instance), attr, allowed);
   mju_error("%s", msg);
 }
 
@@ -71,7 +85,7 @@ static double number(const mjModel* m, int instance, const char* attr, int requi
   const char* v = config(m, instance, attr);
   if (present) *present = v != NULL;
   if (!v) {
-    if (required) bad_attribute(m, instance, attr, "", allowed);
+    if (required) missing_attribute(m, instance, attr, allowed);
     return 0.0;
   }
   char* end = NULL;
@@ -88,7 +102,7 @@ static void hinge(const mjModel* m, int instance, const char* attr, int required
   const char* v = config(m, instance, attr);
   *iq = *iv = -1;
   if (!v) {
-    if (required) bad_attribute(m, instance, attr, "", "required, the name of a hinge joint");
+    if (required) missing_attribute(m, instance, attr, "the name of a hinge joint");
     return;
   }
   int id = mj_name2id(m, mjOBJ_JOINT, v);
@@ -98,14 +112,21 @@ static void hinge(const mjModel* m, int instance, const char* attr, int required
   *iv = m->jnt_dofadr[id];
 }
 
-static int hd_nstate(const mjModel* m, int instance) { return 0; }
+static int hd_nstate(const mjModel* m, int instance) { return HD_NSTATE; }
 
-static int hd_init(const mjModel* m, mjData* d, int instance) {
+/* The instance's parameters from its attributes into its plugin_state block. */
+static void parse(const mjModel* m, int instance, mjtNum* state) {
   hd_gear g;
   memset(&g, 0, sizeof(g));
   hinge(m, instance, "motor", 1, &g.iq_t, &g.iv_t);
   hinge(m, instance, "spring", 1, &g.iq_s, &g.iv_s);
   hinge(m, instance, "slip", 0, &g.iq_z, &g.iv_z);
+  if (g.iq_s == g.iq_t)
+    bad_attribute(m, instance, "spring", config(m, instance, "spring"),
+                  "a hinge other than `motor`'s");
+  if (g.iq_z >= 0 && (g.iq_z == g.iq_t || g.iq_z == g.iq_s))
+    bad_attribute(m, instance, "slip", config(m, instance, "slip"),
+                  "a hinge other than `motor`'s and `spring`'s");
   const char* curve = config(m, instance, "curve");
   if (!curve || !strcmp(curve, "native")) g.whole_curve = 0;
   else if (!strcmp(curve, "plugin")) g.whole_curve = 1;
@@ -127,36 +148,35 @@ static int hd_init(const mjModel* m, mjData* d, int instance) {
   double loss = number(m, instance, "hysteresis_loss", 0, 0, &has_loss);
   double k = number(m, instance, "hysteresis_stiffness", 0, 1, &has_k);
   if (g.iq_z >= 0 && !(has_loss && has_k))
-    bad_attribute(m, instance, has_loss ? "hysteresis_stiffness" : "hysteresis_loss", "",
-                  "required with `slip` (the hysteresis element)");
+    missing_attribute(m, instance, has_loss ? "hysteresis_stiffness" : "hysteresis_loss",
+                      "with `slip`, the hysteresis element");
   if (g.iq_z < 0 && (has_loss || has_k))
-    bad_attribute(m, instance, "slip", "", "required with hysteresis_loss and "
-                  "hysteresis_stiffness: the name of the slider's hinge joint");
+    missing_attribute(m, instance, "slip", "with hysteresis_loss and hysteresis_stiffness, "
+                      "the name of the slider's hinge joint");
   g.k = k;
   g.F = 0.5 * K1 * loss;
   int has_a2, has_a1;
   g.a2 = number(m, instance, "transmission_error_input2", 0, 0, &has_a2);
   g.a1 = number(m, instance, "transmission_error_output1", 0, 0, &has_a1);
   if (has_a2 != has_a1)
-    bad_attribute(m, instance, has_a2 ? "transmission_error_output1"
-                                      : "transmission_error_input2", "",
-                  "required with the other transmission_error_* attribute");
+    missing_attribute(m, instance, has_a2 ? "transmission_error_output1"
+                                          : "transmission_error_input2",
+                      "with the other transmission_error_* attribute");
   g.te = has_a2 && has_a1;
   g.n2 = 2.0 * N;
   g.a2n2 = g.n2 * g.a2;
-  hd_gear* p = (hd_gear*)malloc(sizeof(hd_gear));
-  if (!p) return -1;
-  *p = g;
-  d->plugin_data[instance] = (uintptr_t)p;
+  memset(state, 0, HD_NSTATE * sizeof(mjtNum));
+  memcpy(state, &g, sizeof(g));
+}
+
+static int hd_init(const mjModel* m, mjData* d, int instance) {
+  parse(m, instance, d->plugin_state + m->plugin_stateadr[instance]);
   return 0;
 }
 
-static void hd_destroy(mjData* d, int instance) {
-  free((void*)d->plugin_data[instance]);
-  d->plugin_data[instance] = 0;
+static void hd_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, int instance) {
+  parse(m, instance, plugin_state);
 }
-
-static void hd_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, int instance) {}
 
 /* T(s) [Nm]: K1 s plus the two dead-band springs. */
 static double curve(const hd_gear* g, double s) {
@@ -171,7 +191,9 @@ static double curve(const hd_gear* g, double s) {
 }
 
 static void hd_compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
-  const hd_gear* g = (const hd_gear*)d->plugin_data[instance];
+  hd_gear gear;
+  memcpy(&gear, d->plugin_state + m->plugin_stateadr[instance], sizeof(gear));
+  const hd_gear* g = &gear;
   const mjtNum* q = d->qpos;
   mjtNum* out = d->qfrc_passive;
   double s = q[g->iq_s], x = s, te = 0.0, de = 0.0, th = 0.0, x2 = 0.0;
@@ -218,7 +240,6 @@ mjPLUGIN_LIB_INIT(ur5_hd_harmonic_drive) {
   plugin.attributes = hd_attributes;
   plugin.nstate = hd_nstate;
   plugin.init = hd_init;
-  plugin.destroy = hd_destroy;
   plugin.reset = hd_reset;
   plugin.compute = hd_compute;
   mjp_registerPlugin(&plugin);

@@ -40,6 +40,12 @@ NAME = "ur5_hd.harmonic_drive"
 SOURCE = Path(__file__).with_name("hd_gear.c")
 
 
+def source_digest() -> str:
+    """The first 12 hex digits of the SHA-256 of the plugin's C source: which computation of
+    the gear's forces a library holds, whatever compiler or folder built it."""
+    return hashlib.sha256(SOURCE.read_bytes()).hexdigest()[:12]
+
+
 class PluginBuildError(ModelError):
     """The plugin library cannot be built (no compiler, no MuJoCo headers, a failed build)."""
 
@@ -83,18 +89,26 @@ def build() -> Path:
         raise PluginBuildError(f"cannot build the {NAME} plugin: no C compiler '{cc}' on PATH "
                                "(install gcc or clang, or set CC)")
     lib = _mujoco_library()
-    tag = hashlib.sha256(src + mujoco.__version__.encode() + sys.platform.encode()
-                         + platform.machine().encode() + cc.encode()).hexdigest()[:16]
     ext = ".dylib" if sys.platform == "darwin" else ".so"
+
+    def command(output: str) -> list[str]:
+        cmd = [cc, "-O2", "-fPIC", "-shared", "-std=c99", "-funwind-tables", f"-I{include}",
+               str(SOURCE), "-o", output, f"-L{pkg}", f"-l:{lib.name}", f"-Wl,-rpath,{pkg}",
+               "-lm"]
+        if sys.platform == "darwin":
+            cmd = [c for c in cmd if not c.startswith("-l:")] + [str(lib)]
+        return cmd
+
+    # the library is named by everything that makes it: the source, the compile command
+    # (compiler, flags, the mujoco wheel's headers and library) and the platform
+    tag = hashlib.sha256(b"\0".join([src, mujoco.__version__.encode(), sys.platform.encode(),
+                                     platform.machine().encode(),
+                                     " ".join(command("OUT")).encode()])).hexdigest()[:16]
     out = _target_dir() / f"hd_gear-{tag}{ext}"
     if out.is_file():
         return out
     tmp = out.with_name(f".{out.name}.{os.getpid()}.{threading.get_ident()}.tmp")
-    cmd = [cc, "-O2", "-fPIC", "-shared", "-std=c99", "-funwind-tables", f"-I{include}",
-           str(SOURCE), "-o", str(tmp), f"-L{pkg}", f"-l:{lib.name}", f"-Wl,-rpath,{pkg}",
-           "-lm"]
-    if sys.platform == "darwin":
-        cmd = [c for c in cmd if not c.startswith("-l:")] + [str(lib)]
+    cmd = command(str(tmp))
     try:
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     except (OSError, subprocess.SubprocessError) as exc:
