@@ -8,7 +8,7 @@ PY := $(VENV)/bin/python
 LOCK := requirements.lock
 # the lock covers every Python the package supports, on every platform (uv's universal mode)
 # (with the build backend, so that the editable install builds offline from the lock too)
-UV_COMPILE := pip compile pyproject.toml .venv-lock/build.in --extra test --extra sweep \
+UV_COMPILE := pip compile pyproject.toml .venv-lock/build.in --extra test --extra sweep --extra docs \
 	--universal --python-version 3.10 --custom-compile-command "make lock" \
 	--quiet --output-file $(LOCK)
 
