@@ -90,6 +90,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(handler="ur5_hd.commands.outputs:cli_plot")
 
+    p = sub.add_parser("report", help="interactive page of a run (RUN/report.html: plots, "
+                                      "3D replay, tables; one file, works offline)")
+    p.add_argument("run", type=Path, help="a run folder written by simulate")
+    p.add_argument("--overwrite", action="store_true", help="replace RUN/report.html")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(handler="ur5_hd.commands.outputs:cli_report")
+
     p = sub.add_parser("render", help="headless video of a run (RUN/video.mp4)")
     p.add_argument("--run", type=Path, required=True)
     p.add_argument("--fps", type=int, default=None,

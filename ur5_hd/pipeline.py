@@ -11,7 +11,8 @@ Run folder DIR: ``results.npz`` (control-rate time series), ``metrics.json``,
 ``config.yaml`` (the fully resolved scenario: rerunning it reproduces the run bit for bit),
 copies of ``trajectory.npz``, ``inertia.npz``, ``inertia.csv``, ``gravity.npz``, the gears'
 ``stiffness.npz`` and ``transmission.npz``, and unless
-``--no-plots`` or ``output.figures: false`` the ``figures/`` and ``report.md`` (plus
+``--no-plots`` or ``output.figures: false`` the ``figures/``, ``report.md`` and
+``report.html`` (plus
 ``video.mp4`` with ``--video``, sized by ``output.video_*``). Everything, figures and video
 included, is written inside :func:`ur5_hd.io.staged_output_dir` and renamed into place at the
 end: an interrupted run leaves no DIR (or the old one), never one that looks complete. A
@@ -204,21 +205,31 @@ def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False
 def draw_outputs(stage: Path, figures: bool, video: bool, quiet: bool) -> None:
     """Figures, video and report.md of the complete run staged in ``stage``, drawn before
     the folder is renamed into place (an interrupt leaves no folder that looks complete).
-    The drawing functions run quiet: their messages would name the temporary folder."""
-    if figures:
-        from ur5_hd.outputs.plots import plot_run
+    The drawing functions run quiet: their messages would name the temporary folder.
+    report.html is built in a forked process while the figures are drawn."""
+    page = None
+    try:
+        if figures:
+            from ur5_hd.outputs.html import start_html
+            from ur5_hd.outputs.plots import plot_run
 
-        say("plot: drawing the figures", quiet)
-        plot_run(stage, quiet=True)
-    if video:
-        from ur5_hd.outputs.video import render_run
+            say("plot: drawing the figures and report.html", quiet)
+            page = start_html(stage, video)
+            plot_run(stage, quiet=True)
+        if video:
+            from ur5_hd.outputs.video import render_run
 
-        say("render: video.mp4 (output.video_* of the run's config)", quiet)
-        render_run(stage, quiet=True)
-    if figures:
-        from ur5_hd.outputs.report import write_report
+            say("render: video.mp4 (output.video_* of the run's config)", quiet)
+            render_run(stage, quiet=True)
+        if figures:
+            from ur5_hd.outputs.report import write_report
 
-        write_report(stage)                                   # after the video: links it
+            write_report(stage)                               # after the video: links it
+            page.finish()
+    except BaseException:
+        if page is not None:
+            page.cancel()
+        raise
 
 
 def write_run(out: Path, overwrite: bool, sc: Scenario, results: dict, metrics: dict,

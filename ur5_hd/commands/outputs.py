@@ -24,6 +24,23 @@ def cli_plot(args) -> int:
     return 0
 
 
+def cli_report(args) -> int:
+    """``ur5-hd report RUN [--overwrite]``: RUN/report.html (refused if it exists, unless
+    --overwrite)."""
+    from ur5_hd.errors import OutputExistsError
+    from ur5_hd.outputs.html import write_html
+    from ur5_hd.outputs.run import load_run
+
+    load_run(args.run, partial_ok=True)           # the folder's errors before the file's
+    target = args.run / "report.html"
+    if target.exists() and not args.overwrite:
+        raise OutputExistsError(f"'{target}' exists; pass --overwrite to replace it")
+    path = write_html(args.run)
+    if not args.quiet:
+        print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
+    return 0
+
+
 def cli_render(args) -> int:
     """``ur5-hd render --run DIR [--fps N] [--size WxH] [--camera NAME]``: DIR/video.mp4."""
     from ur5_hd.outputs.video import render_run

@@ -14,6 +14,6 @@ def cli_simulate(args) -> int:
                      quiet=args.quiet, plots=not args.no_plots, video=args.video)
     extra = [f"{len(list((out / 'figures').glob('*.png')))} figures"] \
         if (out / "figures").is_dir() else []
-    extra += [f for f in ("report.md", "video.mp4") if (out / f).is_file()]
+    extra += [f for f in ("report.md", "report.html", "video.mp4") if (out / f).is_file()]
     print(f"wrote {out}" + (f" (with {', '.join(extra)})" if extra else ""))
     return 0

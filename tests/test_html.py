@@ -1,0 +1,133 @@
+"""report.html without a browser: the decimation keeps the envelope, the replay's arm sits
+where the run's flange was, the page carries the run's data and nothing from outside, and
+``ur5-hd report`` writes it (refusing to replace it without --overwrite)."""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+
+import numpy as np
+import pytest
+
+from make_fake_run import write_fake_run
+from ur5_hd.cli import main
+from ur5_hd.model import build_model
+from ur5_hd.outputs import html as page
+from ur5_hd.outputs import replay
+from ur5_hd.outputs.run import load_run
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    return write_fake_run(tmp_path_factory.mktemp("html") / "run", 3.0)
+
+
+@pytest.fixture(scope="module")
+def written(run_dir):
+    path = page.write_html(run_dir)
+    text = path.read_text()
+    blob = re.search(r"<script type='application/json' id='ur5-data'>(.*?)</script>", text,
+                     re.S).group(1)
+    return text, json.loads(blob.replace("<\\/", "</"))
+
+
+def _decode(spec) -> np.ndarray:
+    assert spec["dtype"] == "f4"
+    return np.frombuffer(base64.b64decode(spec["bdata"]), dtype=np.float32)
+
+
+def test_decimation_keeps_each_buckets_min_and_max():
+    rng = np.random.default_rng(1)
+    n, buckets = 10_007, 100
+    y = np.cumsum(rng.standard_normal(n)) + 50 * (np.arange(n) == 4321)   # a spike
+    k = page.decimate(n, y, buckets)
+    assert np.all(np.diff(k) > 0) and k[0] == 0 and k[-1] == n - 1
+    assert len(k) <= 2 * buckets + 2
+    edges = np.linspace(0, n, buckets + 1).astype(int)
+    for a, b in zip(edges[:-1], edges[1:]):
+        kept = y[k[(k >= a) & (k < b)]]
+        assert kept.max() == y[a:b].max() and kept.min() == y[a:b].min()
+    assert 4321 in k
+    assert np.array_equal(page.decimate(150, y[:150], buckets), np.arange(150))
+
+
+def test_replay_places_the_flange_box_at_the_runs_flange(run_dir):
+    run = load_run(run_dir)
+    model = build_model(run.robot)
+    geoms = replay.arm_geoms(model)
+    names = replay.geometry(model, geoms).names
+    assert {f"link{i}_box" for i in range(7)} <= set(names)
+    assert {f"rotor{i}_marker" for i in range(1, 7)} <= set(names)
+    geo = replay.geometry(model, geoms)
+    r = run.results
+    k = replay.frame_indices(r["t"])
+    assert k[0] == 0 and k[-1] == len(r["t"]) - 1
+    ratio = np.asarray(run.robot.gear_array("ratio"), float)
+    pos, rot = replay.poses(model, geoms, r["q"][k], r["q_w"][k] / ratio)
+    box = names.index("link6_box")
+    # the box's offset from the flange site, both in link6's frame (the model's numbers)
+    offset = model.geom("link6_box").pos - model.site("flange").pos
+    for j in (0, len(k) // 2, len(k) - 1):
+        verts = replay.place(geo, pos[j], rot[j])[geo.geom_of_vertex == box]
+        want = r["ee_pos"][k[j]] + r["ee_rot"][k[j]] @ offset
+        np.testing.assert_allclose(verts.mean(axis=0), want, atol=1e-9)
+        # the box's extent along the flange's axes is the model's half-size
+        local = (verts - want) @ r["ee_rot"][k[j]]
+        np.testing.assert_allclose(np.abs(local), np.broadcast_to(model.geom("link6_box").size,
+                                                                  local.shape), atol=1e-9)
+
+
+def test_page_holds_the_runs_series(run_dir, written):
+    _, data = written
+    run = load_run(run_dir)
+    r = run.results
+    figs = {f["id"]: f for f in data["figures"]}
+    assert {"replay", "joint-errors", "workspace-error", "motor-torques",
+            "flexspline-torques", "link-speeds", "motor-speeds", "stiffness",
+            "transmission"} <= set(figs)
+    t = r["t"]
+    for fid, want in (("joint-errors", (r["q_des"] - r["q"]) * 1e3),
+                      ("motor-torques", r["tau_w"])):
+        series = [tr for tr in figs[fid]["data"] if tr["type"] == "scatter"
+                  and len(_decode(tr["x"]) if isinstance(tr["x"], dict) else tr["x"]) > 5]
+        joints = [tr for tr in series if tr.get("legendgroup") is None][:6]
+        assert len(joints) == 6
+        for i, tr in enumerate(joints):
+            x, y = _decode(tr["x"]), _decode(tr["y"])
+            idx = np.searchsorted(t.astype(np.float32), x)
+            np.testing.assert_allclose(t[idx], x, rtol=1e-6)
+            np.testing.assert_allclose(y, want[idx, i], rtol=1e-5, atol=1e-6 * abs(want).max())
+    rp = data["replay"]
+    T = _decode(rp["t"])
+    np.testing.assert_allclose(T[[0, -1]], t[[0, -1]], rtol=1e-6)
+    assert _decode(rp["pos"]).size == len(T) * rp["geoms"] * 3
+    np.testing.assert_allclose(_decode(rp["flange"]).reshape(-1, 3)[-1], r["ee_pos"][-1],
+                               atol=1e-6)
+
+
+def test_page_is_self_contained(written):
+    text, _ = written
+    import plotly.offline
+
+    lib = plotly.offline.get_plotlyjs()
+    assert text.count(lib) == 1
+    rest = text.replace(lib, "")
+    assert not re.findall(r"https?://", rest), "a URL outside the embedded plotly.js"
+    assert not re.findall(r"""(?:src|href)\s*=\s*['"](?!video\.mp4)""", rest)
+    assert len(text.encode()) < 10e6
+
+
+def test_cli_report_writes_and_refuses_to_clobber(run_dir, tmp_path, capsys):
+    out = tmp_path / "run"
+    write_fake_run(out, 0.5)
+    assert main(["report", str(out), "--quiet"]) == 0
+    first = (out / "report.html").stat().st_mtime_ns
+    assert main(["report", str(out)]) == 2
+    assert "--overwrite" in capsys.readouterr().err
+    assert (out / "report.html").stat().st_mtime_ns == first
+    assert main(["report", str(out), "--overwrite", "--quiet"]) == 0
+    assert main(["report", str(tmp_path / "none")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: run folder")
