@@ -1,5 +1,6 @@
 # make test   -- create .venv from the lock, install the package, run the tests
 # make run    -- run the default scenario (ur5-hd simulate) into runs/
+# make docs   -- build the documentation site (docs/ -> site/), warnings are errors
 # make lock   -- re-resolve requirements.lock after pyproject.toml changed (keeps today's pins)
 # make upgrade -- re-resolve requirements.lock to the newest releases pyproject.toml allows
 # make forward-check -- the suite in a scratch environment of the newest releases pyproject.toml allows
@@ -19,7 +20,7 @@ $(VENV)/.installed: pyproject.toml $(LOCK)
 	$(PY) -m pip check
 	touch $@
 
-.PHONY: install test run lock upgrade forward-check
+.PHONY: install test run docs lock upgrade forward-check
 install: $(VENV)/.installed
 
 test: install
@@ -27,6 +28,9 @@ test: install
 
 run: install
 	$(VENV)/bin/ur5-hd simulate
+
+docs: install
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet
 
 # uv resolves; the lock is a plain requirements file that pip installs (no uv needed to use it)
 lock:

@@ -4,10 +4,9 @@
 # keys ending in _deg. Loaded and validated by ur5_hd.config.load_robot.
 name: ur5_hd
 source: >-
-  Seed report "Modelling and Simulation of Mechatronic Systems M - UR5 Robot Manipulator"
-  (shared/seed/000_0657b42f91f73bef.txt); Harmonic Drive AG "Engineering Data HFUS-2UH",
-  doc. 1019645 (shared/reference/harmonic_drive_hfus.md); UR5 CB3 data
-  (shared/reference/ur5_cb3.md).
+  Seed report "Modelling and Simulation of Mechatronic Systems M - UR5 Robot Manipulator";
+  Harmonic Drive AG "Engineering Data HFUS-2UH", doc. 1019645; Universal Robots UR5 CB3
+  data (all three, with the numbers used here: docs/references.md).
 
 dh:
   source: seed Table 2 (UR5 series 3 DH parameters); H = Tz(d) Rz(q) Tx(a) Rx(alpha)
@@ -51,7 +50,7 @@ links:
   - name: link4
     source: >-
       seed Table 1, I_4. Mass 1.1219 kg as printed in the seed; Universal Robots' own table
-      gives 1.219 kg (shared/reference/ur5_cb3.md). The seed's value is kept so that the
+      gives 1.219 kg ([UR5 CB3], docs/references.md). The seed's value is kept so that the
       results compare with the report.
     mass: {value: 1.1219, unit: kg}
     com: {value: [0.0, -0.0018, 0.01634], unit: m}
@@ -193,7 +192,7 @@ friction:
   flexspline_coulomb_minus: {value: -0.4, unit: Nm}
 
 limits:
-  source: shared/reference/ur5_cb3.md (UR5 CB3)
+  source: Universal Robots UR5 CB3 data ([UR5 CB3], docs/references.md)
   position_deg: {value: [360, 360, 360, 360, 360, 360], unit: deg}
   speed_deg_s: {value: [180, 180, 180, 180, 180, 180], unit: deg/s}
   torque: {value: [150, 150, 150, 28, 28, 28], unit: Nm}
@@ -222,7 +221,7 @@ physics:
   # simulation.accuracy: fast -- the cheapest step whose tracking converges (the wrist-3
   # mode need not: the controller does not act on it), chosen by
   # `scripts/timestep_study.py --accuracy` on the default scenario and the robustness
-  # extremes (README "Accuracy"): report scheme within 1 % of the 50 us run, inverse
+  # extremes (docs/accuracy.md): report scheme within 1 % of the 50 us run, inverse
   # dynamics within 1 um. Euler at 200 us with PGS passes, its worst metric at 0.997 of the
   # bound (the report scheme's joint-1 peak flexspline torque at stiffness x0.8; the loop
   # reads the velocity at the sample instant, ur5_hd.simulation.velocity_lead); 1 ms / 6
@@ -230,7 +229,7 @@ physics:
   fast_timestep:
     value: 2.0e-4
     unit: s
-    source: "scripts/timestep_study.py --accuracy, full gear (README 'Accuracy')"
+    source: "scripts/timestep_study.py --accuracy, full gear (docs/accuracy.md)"
   fast_integrator: Euler
   # PGS solves the six frictionloss rows a quarter faster than Newton, to the same result
   fast_solver: PGS
@@ -274,7 +273,7 @@ hd_effects: {damping: auto, hysteresis: auto, transmission_error: auto}
 # A payload (tool and load) on link 6, in the flange frame (DH frame 6): none by default.
 # Written {mass, com, inertia} as quantities (com and inertia default to zero: a point mass
 # at the flange), e.g. --set robot.payload.mass=3 --set "robot.payload.com=[0, 0, 0.05]".
-# The UR5 is rated for 5 kg (shared/reference/ur5_cb3.md).
+# The UR5 is rated for 5 kg ([UR5 CB3], docs/references.md).
 payload: null
 
 # Named keyframe 'home' of the model, and the IK's initial guess.

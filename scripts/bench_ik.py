@@ -6,7 +6,7 @@ full speed (``start: abrupt``, ``laps: 1``: 2001 samples of 1 ms), solves the sp
 and computes the derivatives; the cache is bypassed. Prints the median of repeated solves,
 the time per sample and the mink iterations per sample.
 
-    /work/venv/bin/python scripts/bench_ik.py [--repeats 7] [--set KEY=VALUE ...]
+    python scripts/bench_ik.py [--repeats 7] [--set KEY=VALUE ...]
 """
 
 from __future__ import annotations

@@ -1,12 +1,15 @@
 #!/usr/bin/env python
-"""The README's measured results, written from runs instead of by hand.
+"""The documentation's measured results, written from runs instead of by hand.
 
-Runs the README's schemes with ``ur5-hd simulate --no-plots`` (or reads run folders written
-before) and prints, from each run's ``metrics.json``, the blocks of README.md that quote
-them: the results table of the default scenario, the peak torques and speeds against the
-gear and UR5 limits, and the coupled check's margins. ``--write`` puts them into README.md
-between its ``<!-- readme_tables:NAME -->`` ... ``<!-- /readme_tables:NAME -->`` markers;
-tests/test_readme.py checks that README.md holds what a fresh run gives.
+Runs the documented schemes with ``ur5-hd simulate --no-plots`` (or reads run folders
+written before) and prints, from each run's ``metrics.json``, the blocks of the pages in
+docs/ that quote them: the results table of the default scenario, the peak torques and
+speeds against the gear and UR5 limits, the coupled check's margins, the table of the loop
+with sensors and delay. ``--write`` puts each into the docs page that holds its
+``<!-- readme_tables:NAME -->`` ... ``<!-- /readme_tables:NAME -->`` markers, and into each
+such page a ``measured`` block naming the machine (CPU model, core count) and the date of
+the runs (their metrics.json). tests/test_simulation.py checks that the pages hold what a
+fresh run gives.
 
     python scripts/readme_tables.py --simulate runs/readme [--write]   # run, then print
     python scripts/readme_tables.py runs/readme [--write]              # from those folders
@@ -20,7 +23,9 @@ import re
 import sys
 from pathlib import Path
 
-README = Path(__file__).resolve().parent.parent / "README.md"
+DOCS = Path(__file__).resolve().parent.parent / "docs"
+#: the blocks written from the runs (``measured`` is the stamp of each page holding one)
+NAMES = ("results", "limits", "margins", "sensors")
 
 #: (folder name, label in the table, --set overrides) of each scheme in the results table
 SCHEMES = (
@@ -150,7 +155,7 @@ def margins_sentence(m: dict) -> str:
 
 
 def blocks(metrics: dict[str, dict]) -> dict[str, str]:
-    """Every README block, by marker name."""
+    """Every docs block, by marker name."""
     report = metrics["report"]
     return {"results": results_table(metrics), "limits": limits_sentence(report),
             "margins": margins_sentence(report), "sensors": sensors_table(metrics)}
@@ -164,10 +169,54 @@ def _pattern(name: str) -> re.Pattern:
 def readme_blocks(text: str) -> dict[str, str]:
     """The text between each pair of markers in ``text`` (stripped), by marker name."""
     out = {}
-    for name in ("results", "limits", "margins", "sensors"):
+    for name in NAMES:
         found = _pattern(name).search(text)
         out[name] = found.group(2).strip() if found else None
     return out
+
+
+def doc_blocks(docs: Path = DOCS) -> dict[str, str]:
+    """Every block of the docs pages (stripped), by marker name."""
+    out = dict.fromkeys(NAMES)
+    for page in sorted(docs.glob("*.md")):
+        out.update({k: v for k, v in readme_blocks(page.read_text()).items() if v is not None})
+    return out
+
+
+def machine(base: Path) -> str:
+    """The measured stamp: CPU model and count of this machine, the runs' date (UTC)."""
+    import datetime
+    import os
+    import platform
+
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    stamps = [p.stat().st_mtime for p in base.glob("*/metrics.json")]
+    when = datetime.datetime.fromtimestamp(max(stamps), datetime.timezone.utc)
+    return (f"Measured on {model}, {os.cpu_count()} CPUs, {when:%Y-%m-%d} (UTC), by "
+            "`python scripts/readme_tables.py --simulate DIR --write`.")
+
+
+def write_docs(new: dict[str, str], stamp: str, docs: Path = DOCS) -> list[Path]:
+    """Write each block into the docs page that holds its markers, and ``stamp`` into the
+    ``measured`` block of each such page."""
+    written = []
+    for page in sorted(docs.glob("*.md")):
+        text = page.read_text()
+        here = {k: v for k, v in new.items() if _pattern(k).search(text)}
+        if here:
+            page.write_text(replace_blocks(text, {**here, "measured": stamp}))
+            written.append(page)
+    missing = set(new) - {k for p in written for k in new if _pattern(k).search(p.read_text())}
+    if missing:
+        raise SystemExit(f"no docs page holds the block(s) {sorted(missing)}")
+    return written
 
 
 def replace_blocks(text: str, new: dict[str, str]) -> str:
@@ -178,7 +227,7 @@ def replace_blocks(text: str, new: dict[str, str]) -> str:
         text, n = _pattern(name).subn(lambda mt: f"{mt.group(1)}{sep}{body}{sep}{mt.group(3)}",
                                       text)
         if n != 1:
-            raise SystemExit(f"README.md has {n} '<!-- readme_tables:{name} -->' blocks, not 1")
+            raise SystemExit(f"a page has {n} '<!-- readme_tables:{name} -->' blocks, not 1")
     return text
 
 
@@ -188,7 +237,7 @@ def main() -> None:
     ap.add_argument("--simulate", type=Path, metavar="DIR",
                     help="run the schemes into DIR first (ur5-hd simulate --no-plots)")
     ap.add_argument("--overwrite", action="store_true", help="with --simulate: replace runs")
-    ap.add_argument("--write", action="store_true", help="write the blocks into README.md")
+    ap.add_argument("--write", action="store_true", help="write the blocks into docs/*.md")
     args = ap.parse_args()
     base = args.simulate or args.runs
     if base is None:
@@ -199,8 +248,8 @@ def main() -> None:
     for name, body in new.items():
         print(f"<!-- readme_tables:{name} -->\n{body}\n")
     if args.write:
-        README.write_text(replace_blocks(README.read_text(), new))
-        print(f"wrote {README}", file=sys.stderr)
+        for page in write_docs(new, machine(base)):
+            print(f"wrote {page}", file=sys.stderr)
 
 
 if __name__ == "__main__":

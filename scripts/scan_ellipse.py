@@ -11,7 +11,7 @@ the home configuration, and the margins are printed:
 * ``speed`` -- peak joint speed at the configured angular velocity [deg/s] (UR5: 180);
 * ``|q|max`` -- largest joint angle [deg] (UR5: +-360).
 
-    /work/venv/bin/python scripts/scan_ellipse.py [--set KEY=VALUE ...]
+    python scripts/scan_ellipse.py [--set KEY=VALUE ...]
 """
 
 from __future__ import annotations

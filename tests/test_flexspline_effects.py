@@ -3,8 +3,8 @@ hysteresis with the datasheet's hysteresis loss and lost motion, the transmissio
 their energy bookkeeping, each measured on the simulated gear (ur5_hd.model.build_drive_rig
 or the arm) against closed forms and the datasheet.
 
-Datasheet bounds (Harmonic Drive AG doc. 1019645, Table 21; shared/reference/
-harmonic_drive_hfus.md) are typed here: hysteresis loss < 1 arcmin, lost motion < 1 arcmin at
+Datasheet bounds (Harmonic Drive AG doc. 1019645, Table 21; docs/references.md) are typed
+here: hysteresis loss < 1 arcmin, lost motion < 1 arcmin at
 +-4 % TN, transmission accuracy < 1 arcmin (HFUS-20) / < 1.5 arcmin (HFUS-14); TN = 40 /
 7.8 Nm; K1 = 1.6e4 / 0.47e4 Nm/rad, N = 100, Jin = 0.404e-4 / 0.091e-4 kg m^2.
 """

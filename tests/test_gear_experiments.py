@@ -1,7 +1,7 @@
 """The gears' datasheet experiments on the simulated drive: the torsional-stiffness loop
 (input locked, torque at the output) and the transmission error (output unloaded, one
 output turn). The numbers compared against are the datasheet's, typed in below
-(shared/reference/harmonic_drive_hfus.md), and closed forms of the read-back on
+(Harmonic Drive AG doc. 1019645, docs/references.md), and closed forms of the read-back on
 constructed loops; never the package's own constants."""
 
 from __future__ import annotations

@@ -2,7 +2,8 @@
 on a test rig (ur5_hd.model.build_drive_rig) against closed forms: two-mass resonance,
 static torsion under a constant output torque, Coulomb breakaway (seed section 2.2).
 
-Reference numbers are typed here from shared/reference/harmonic_drive_hfus.md and the seed.
+Reference numbers are typed here from the datasheet (Harmonic Drive AG doc. 1019645) and the
+seed report, as docs/references.md lists them.
 """
 
 from __future__ import annotations

@@ -117,15 +117,15 @@ def test_rerun_from_config_yaml_is_bit_identical(runs, tmp_path):
 @pytest.fixture(scope="module")
 def default_runs(tmp_path_factory):
     """The default gear's (robot.fidelity full) report and inverse-dynamics runs: what the
-    README's results table quotes."""
+    docs' results table quotes."""
     base = tmp_path_factory.mktemp("default_runs")
     return {name: run_folder(load_scenario(None, sets), base / name, quiet=True, plots=False)
             for name, sets in (("report", []), ("id", ["control.feedforward=inverse_dynamics"]))}
 
 
 def test_readme_quotes_a_fresh_run(default_runs):
-    """The README's results rows of the default and inverse-dynamics schemes, its peak
-    torques and its coupled-check margins are what scripts/readme_tables.py writes from
+    """The docs' results rows of the default and inverse-dynamics schemes, their peak
+    torques and coupled-check margins are what scripts/readme_tables.py writes from
     these runs' metrics.json (regenerate: python scripts/readme_tables.py --simulate DIR
     --write)."""
     import importlib.util
@@ -136,7 +136,7 @@ def test_readme_quotes_a_fresh_run(default_runs):
                                                   root / "scripts" / "readme_tables.py")
     rt = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(rt)
-    have = rt.readme_blocks((root / "README.md").read_text())
+    have = rt.doc_blocks(root / "docs")
     report, inv = _metrics(default_runs["report"]), _metrics(default_runs["id"])
     labels = {name: label for name, label, _ in rt.SCHEMES}
     rows = have["results"].splitlines()

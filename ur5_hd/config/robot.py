@@ -71,7 +71,7 @@ class Link:
 class Payload:
     """A rigid payload (tool and load) fixed to link 6, in the flange frame (= DH frame 6):
     mass [kg], centre of mass [m] and inertia about the centre of mass [kg m^2] (zero unless
-    given: a point mass). The UR5 is rated for 5 kg (shared/reference/ur5_cb3.md)."""
+    given: a point mass). The UR5 is rated for 5 kg ([UR5 CB3] in docs/references.md)."""
 
     mass: Annotated[float, Unit("kg")]
     com: Annotated[Vec3, Unit("m")] = (0.0, 0.0, 0.0)
@@ -86,7 +86,7 @@ class Payload:
 
 @section
 class GearSize:
-    """Datasheet of one Harmonic Drive unit size (shared/reference/harmonic_drive_hfus.md)."""
+    """Datasheet of one Harmonic Drive unit size ([HD 1019645] in docs/references.md)."""
 
     ratio: Annotated[float, Unit("1")]
     input_inertia: Annotated[float, Unit("kg m^2")]
@@ -162,7 +162,7 @@ class Friction:
 
 @section
 class JointLimits:
-    """UR5 joint limits (shared/reference/ur5_cb3.md)."""
+    """UR5 joint limits ([UR5 CB3] in docs/references.md)."""
 
     position_deg: Annotated[Vec6, Unit("deg")]
     speed_deg_s: Annotated[Vec6, Unit("deg/s")]
