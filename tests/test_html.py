@@ -103,8 +103,32 @@ def test_page_holds_the_runs_series(run_dir, written):
     T = _decode(rp["t"])
     np.testing.assert_allclose(T[[0, -1]], t[[0, -1]], rtol=1e-6)
     assert _decode(rp["pos"]).size == len(T) * rp["geoms"] * 3
-    np.testing.assert_allclose(_decode(rp["flange"]).reshape(-1, 3)[-1], r["ee_pos"][-1],
-                               atol=1e-6)
+    np.testing.assert_allclose(_decode(rp["pos"]).reshape(len(T), rp["geoms"], 3)[0],
+                               replay_first_poses(run), atol=1e-6)
+
+
+def replay_first_poses(run):
+    """The geoms' world positions at t = 0 from a fresh model and MjData, the arm set by
+    its joints' names (the replay's frames start there)."""
+    import mujoco
+
+    model = build_model(run.robot)
+    data = mujoco.MjData(model)
+    r = run.results
+    ratio = np.asarray(run.robot.gear_array("ratio"), float)
+    for i in range(6):
+        data.joint(f"motor{i + 1}").qpos[0] = r["q_w"][0, i] / ratio[i]
+        data.joint(f"spring{i + 1}").qpos[0] = r["q_w"][0, i] / ratio[i] - r["q"][0, i]
+    mujoco.mj_kinematics(model, data)
+    return data.geom_xpos[replay.arm_geoms(model)]
+
+
+def test_summary_quotes_the_metrics(run_dir, written):
+    text, _ = written
+    m = load_run(run_dir).metrics
+    for part in ("whole_run", "steady_state"):
+        v = m[part]["position_error_mm"]["max"]
+        assert f"<td>{v:.4g}</td>" in text, part
 
 
 def test_page_is_self_contained(written):

@@ -85,12 +85,12 @@ def test_slider_moves_the_arm_and_the_time_cursor(loaded):
     a, b = show(0), show(last)
     changed = np.abs(a - b).sum(axis=2) > 30
     assert changed.sum() > 200, "the arm did not move"
-    # where the pictures differ is where the arm (or the flange's marker) is in either: the
-    # pixels that change when those two traces are hidden
-    page.evaluate("Plotly.restyle('plot-replay', {visible: false}, [0, 3])")
+    # where the pictures differ is where the arm is in either: the pixels that change when
+    # its mesh is hidden
+    page.evaluate("Plotly.restyle('plot-replay', {visible: false}, [0])")
     page.wait_for_timeout(500)
     empty = _png(replay.screenshot())
-    page.evaluate("Plotly.restyle('plot-replay', {visible: true}, [0, 3])")
+    page.evaluate("Plotly.restyle('plot-replay', {visible: true}, [0])")
     arm = (np.abs(a - empty).sum(axis=2) > 30) | (np.abs(b - empty).sum(axis=2) > 30)
     assert arm.sum() > 200
     from scipy.ndimage import binary_dilation

@@ -99,7 +99,8 @@ def check(arm: Arm, experiment: str, t: float, bound: np.ndarray) -> None:
     [s] (its own clock: MuJoCo resets ``data.time`` when it resets an unstable state): a
     MuJoCo instability warning since :func:`start` (MuJoCo checks qpos, qvel and qacc for
     NaN, Inf and huge values at every step), or a flexspline torsion above ``bound`` [rad]
-    (:func:`torsion_bound`) or not finite. About 5 us: called every control period."""
+    (:func:`torsion_bound`) or not finite. Called every control period, so it reads only
+    MuJoCo's warning counters and the six torsions."""
     d = arm.data
     why = None
     if d.warning.number[_UNSTABLE_IDX].any():
@@ -161,8 +162,8 @@ def at_converged_step(config: ScenarioConfig) -> ScenarioConfig:
     identified numbers as a converged one: the gears' datasheet experiments
     (:mod:`.stiffness`, :mod:`.transmission`) put a light output inertia on one flexspline,
     a mode stiffer than the arm's that the fast step does not resolve; the hold experiment
-    of :mod:`.gravity` at the fast step settles to other hold torques (a 5 kg payload's
-    inverse-dynamics run then moves by 1.1 um, the bound of the fast setting)."""
+    of :mod:`.gravity` at the fast step settles to other hold torques, which would move
+    the controller's gravity compensation with the accuracy setting."""
     if config.simulation.accuracy == "converged":
         return config
     return dataclasses.replace(

@@ -28,7 +28,7 @@ import numpy as np
 
 from ur5_hd.config import N_JOINTS
 from ur5_hd.io import atomic_write_text
-from ur5_hd.outputs.plots import JOINT_NAMES
+from ur5_hd.outputs.plots import JOINT_NAMES, LIMIT_DRAW_FACTOR
 from ur5_hd.outputs.run import NEEDS_PLOTS, RunData, find_window, load_run
 
 #: a series is decimated to at most twice this many points (see the module's docstring):
@@ -172,23 +172,36 @@ def fig_workspace_error(run: RunData) -> dict:
 
 def _torque_grid(t, tau, limits, title, ylabel, fig_id, extra=()) -> dict:
     """Per-joint panels of ``tau`` (n, 6) with +-limit lines; ``limits`` is a list of
-    (values (6,), key, label); ``extra`` more (n, 6) series (name, array, colour, dash)."""
+    (values (6,), key, label), each drawn in a panel only within LIMIT_DRAW_FACTOR of that
+    panel's peak (a farther one would set the scale and flatten the signal: the panel's
+    title names it instead); ``extra`` more (n, 6) series (name, array, colour, dash), shown
+    by a click on their legend entry."""
     data = []
     t0, t1 = float(t[0]), float(t[-1])
     titles = []
+    shown = set()
     for i in range(N_JOINTS):
         ax = i + 1
         peak = float(np.abs(tau[:, i]).max())
         data.append(line(t, tau[:, i], ylabel.split(" ")[0], COLOURS[i], axis=ax, legend=False,
                          buckets=PANEL_BUCKETS))
         for name, arr, colour, dash in extra:
-            data.append(line(t, arr[:, i], name, colour, dash, 0.8, ax, i == 0, name,
-                             buckets=PANEL_BUCKETS))
+            tr = line(t, arr[:, i], name, colour, dash, 0.8, ax, i == 0, name,
+                      buckets=PANEL_BUCKETS)
+            tr["visible"] = "legendonly"
+            data.append(tr)
+        far = []
         for values, key, label in limits:
-            data.append(limit_pair(t0, t1, float(values[i]), label, key, ax, i == 0))
+            value = float(values[i])
+            if value <= LIMIT_DRAW_FACTOR * peak:
+                data.append(limit_pair(t0, t1, value, label, key, ax, label not in shown))
+                shown.add(label)
+            else:
+                far.append(f"{label} {value:.3g}")
         ref = limits[0]
         titles.append(f"J{i + 1} {JOINT_NAMES[i]}: peak {peak:.3g} "
-                      f"({100 * peak / float(ref[0][i]):.2g} % of {ref[2]})")
+                      f"({100 * peak / float(ref[0][i]):.2g} % of {ref[2]})"
+                      + (f"; off scale: {', '.join(far)}" if far else ""))
     return {"id": fig_id, "time": True, "data": data,
             "layout": grid_layout(title, ylabel, titles=titles)}
 
@@ -198,7 +211,7 @@ def fig_motor_torques(run: RunData) -> dict:
     ratio, TR, TM, _ = _gears(run)
     return _torque_grid(r["t"], r["tau_w"], [(TR / ratio, "TR", "TR/N"), (TM / ratio, "TM", "TM/N")],
                         "Motor (wave-generator) torques tau_w = tau_ff + tau_fb against TR/N "
-                        "and TM/N (the lines are hidden by a click on their legend)",
+                        "and TM/N (tau_ff, tau_fb: click their legend entries)",
                         "tau_w [Nm]", "motor-torques",
                         extra=[("tau_ff", r["tau_ff"], "#000000", "dash"),
                                ("tau_fb", r["tau_fb"], "#999999", None)])
@@ -232,9 +245,10 @@ def _scene(pts: np.ndarray, margin: float = 0.05) -> dict:
     lo, hi = pts.min(axis=0) - margin, pts.max(axis=0) + margin
     span = hi - lo
     s = span / span.max()
-    return {"xaxis": {"title": {"text": "x [m]"}, "range": [lo[0], hi[0]]},
-            "yaxis": {"title": {"text": "y [m]"}, "range": [lo[1], hi[1]]},
-            "zaxis": {"title": {"text": "z [m]"}, "range": [lo[2], hi[2]]},
+    axis = {"nticks": 4, "showspikes": False}
+    return {"xaxis": {"title": {"text": "x [m]"}, "range": [lo[0], hi[0]], **axis},
+            "yaxis": {"title": {"text": "y [m]"}, "range": [lo[1], hi[1]], **axis},
+            "zaxis": {"title": {"text": "z [m]"}, "range": [lo[2], hi[2]], **axis},
             "aspectmode": "manual", "aspectratio": {"x": s[0], "y": s[1], "z": s[2]},
             "camera": {"eye": {"x": -1.4, "y": -1.2, "z": 0.9}}}
 
@@ -277,21 +291,18 @@ def replay_figure(run: RunData) -> tuple[dict, dict]:
             "lighting": {"ambient": 0.55, "diffuse": 0.6, "specular": 0.1},
             "hoverinfo": "skip", "showlegend": False}
     data = [mesh, _path3d(r["ee_pos_des"], "desired ellipse", "#000000", "dash", step),
-            _path3d(r["ee_pos"], "flange trace (simulated)", "#1f77b4", None, step),
-            {"type": "scatter3d", "mode": "markers", "name": "flange",
-             "x": [float(r["ee_pos"][k[0], 0])], "y": [float(r["ee_pos"][k[0], 1])],
-             "z": [float(r["ee_pos"][k[0], 2])], "marker": {"size": 4, "color": "#d62728"}}]
+            _path3d(r["ee_pos"], "flange trace (simulated)", "#1f77b4", None, step)]
     fig = {"id": "replay", "time": False, "data": data,
-           "layout": {"title": {"text": "Replay of the arm (the model's link boxes and rotor "
-                                        "cylinders at the recorded angles), the desired "
-                                        "ellipse and the flange's trace",
-                                "font": {"size": 15}}, "height": 560, "uirevision": "keep",
+           "layout": {"title": {"text": "Replay: the model's link boxes and rotor cylinders "
+                                        "at the recorded angles,<br>the desired ellipse and "
+                                        "the flange's trace",
+                                "font": {"size": 13}}, "height": 480, "uirevision": "keep",
+                      "legend": {"orientation": "h", "y": 0},
                       "margin": {"l": 0, "r": 0, "t": 50, "b": 0}, "scene": _scene(all_pts)}}
     frames = {"t": typed(r["t"][k]), "pos": typed(pos),
               "rot": typed(rot), "geoms": len(geoms),
               "vertices": typed(geo.vertices),
-              "owner": geo.geom_of_vertex.astype(int).tolist(),
-              "flange": typed(r["ee_pos"][k]), "names": geo.names}
+              "owner": geo.geom_of_vertex.astype(int).tolist(), "names": geo.names}
     return fig, frames
 
 
@@ -345,6 +356,7 @@ def figures(run: RunData) -> tuple[list[dict], dict]:
     """The page's plots in order, and the replay's frames."""
     link, motor = fig_speeds(run)
     replay_fig, frames = replay_figure(run)
+    # the replay first: the page places it beside the summary
     figs = [replay_fig, fig_joint_errors(run), fig_workspace_error(run), fig_motor_torques(run),
             fig_flexspline_torques(run), link, motor,
             fig_stiffness(run), fig_transmission(run)]
@@ -363,14 +375,25 @@ def _flat_table(node, caption: str) -> str:
 
 
 def summary_html(run: RunData) -> str:
+    """Status, scheme, the flange's position and orientation errors (whole run and steady
+    state, from metrics.json), the warnings."""
+    from ur5_hd.outputs.report import _get
+
     m = run.metrics
-    ws = m.get("workspace_error", {}) if isinstance(m.get("workspace_error"), dict) else {}
-    items = [("status", m.get("status", "?")), ("scenario", m.get("scenario", "?")),
-             ("feedforward", m.get("feedforward", "?")), ("torsion", m.get("torsion", "?"))]
-    items += [(f"workspace error {k}", v) for k, v in ws.items() if not isinstance(v, dict)]
-    rows = "".join(f"<tr><td>{html.escape(str(k))}</td><td>{html.escape(_num(v))}</td></tr>"
-                   for k, v in items)
-    out = f"<table class='kv'><tbody>{rows}</tbody></table>"
+    rows = [("status", m.get("status", "?")), ("scenario", m.get("scenario", "?")),
+            ("feedforward", m.get("feedforward", "?")), ("torsion", m.get("torsion", "?"))]
+    window = find_window(m)
+    for label, key, stat in (("position error max [mm]", "position_error_mm", "max"),
+                             ("position error RMS [mm]", "position_error_mm", "rms"),
+                             ("orientation error max [mrad]", "orientation_error_mrad", "max")):
+        for part, name in (("whole_run", "whole run"), ("steady_state", "steady state")):
+            v = _get(m, part, key, stat)
+            if v is not None:
+                when = f" {window[0]:g}-{window[1]:g} s" if part == "steady_state" and window else ""
+                rows.append((f"{label}, {name}{when}", v))
+    body = "".join(f"<tr><td>{html.escape(str(k))}</td><td>{html.escape(_num(v))}</td></tr>"
+                   for k, v in rows)
+    out = f"<table class='kv'><tbody>{body}</tbody></table>"
     if run.partial:
         out = f"<p class='partial'>PARTIAL RUN: {html.escape(run.partial)}</p>" + out
     warn = m.get("warnings") or []
@@ -405,12 +428,13 @@ def render_html(run: RunData, video: bool | None = None) -> str:
     blob = json.dumps(payload, separators=(",", ":")).replace("</", "<\\/")
     css = (ASSETS / "report.css").read_text()
     js = (ASSETS / "report.js").read_text()
-    divs = "".join(f"<div class='plot' id='plot-{f['id']}'></div>"
-                   + (REPLAY_CONTROLS if f["id"] == "replay" else "") for f in figs)
+    divs = "".join(f"<div class='plot' id='plot-{f['id']}'></div>" for f in figs[1:])
     title = html.escape(f"ur5-hd run {run.path.name}")
     return (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{title}</title>"
             f"<style>{css}</style></head><body><h1>{title}</h1>"
-            f"<section><h2>Summary</h2>{summary_html(run)}</section>"
+            f"<div class='top'><div class='replay'><div class='plot' id='plot-replay'></div>"
+            f"{REPLAY_CONTROLS}</div><section class='summary'><h2>Summary</h2>"
+            f"{summary_html(run)}</section></div>"
             f"{divs}{video_html(run, video)}"
             f"<section><h2>Metrics and configuration</h2>"
             f"{_flat_table(run.metrics, 'metrics.json')}"

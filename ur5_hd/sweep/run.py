@@ -136,8 +136,9 @@ def _resolved(scenario: str | None) -> tuple[dict, Path]:
 def load(overrides, scenario=None):
     """:func:`ur5_hd.config.load_scenario` of the scenario file ``scenario`` (None: the
     default) with ``overrides``; the scenario and robot files are parsed once per process
-    (a sweep's files do not change while it runs; parsing them was a fifth of a warm run's
-    overhead). ``load_scenario`` copies the mapping before applying the overrides."""
+    (a sweep's files do not change while it runs, and parsing YAML is a large part of a
+    warm run's overhead). ``load_scenario`` copies the mapping before applying the
+    overrides."""
     from ur5_hd.config import load_scenario
 
     raw, where = _resolved(None if scenario is None else str(scenario))

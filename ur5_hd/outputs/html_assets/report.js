@@ -53,7 +53,7 @@
 
   // ---- the replay --------------------------------------------------------------------------
   var rp = payload.replay, T = decode(rp.t), P = decode(rp.pos), R = decode(rp.rot);
-  var V = decode(rp.vertices), F = decode(rp.flange), G = rp.geoms, owner = rp.owner;
+  var V = decode(rp.vertices), G = rp.geoms, owner = rp.owner;
   var nv = owner.length, K = T.length;
   var slider = document.getElementById("replay-slider");
   var label = document.getElementById("replay-time");
@@ -85,8 +85,7 @@
       status.frameTime = t;
       slider.value = String(k);
       label.textContent = "t = " + t.toFixed(3) + " s";
-      var jobs = [Plotly.restyle(replayDiv, {x: [xyz[0], [F[3 * k]]], y: [xyz[1], [F[3 * k + 1]]],
-                                             z: [xyz[2], [F[3 * k + 2]]]}, [0, 3])];
+      var jobs = [Plotly.restyle(replayDiv, {x: [xyz[0]], y: [xyz[1]], z: [xyz[2]]}, [0])];
       timed.forEach(function (entry) {
         var upd = {};
         entry[1].forEach(function (s) { upd["shapes[" + s + "].x0"] = t; upd["shapes[" + s + "].x1"] = t; });
