@@ -155,3 +155,60 @@ def test_cli_report_writes_and_refuses_to_clobber(run_dir, tmp_path, capsys):
     assert main(["report", str(tmp_path / "none")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: run folder")
+
+
+def _sweep_rows():
+    """Eight constructed rows of a sweep over a grid key and a random key, one failed."""
+    from ur5_hd.sweep.expand import Run
+
+    rng = np.random.default_rng(3)
+    rows, runs = [], []
+    for i in range(8):
+        ff = "report" if i < 4 else "inverse_dynamics"
+        k1 = float(rng.uniform(0.8, 1.2))
+        row = {"index": i, "grid_point": i // 4, "sample": i % 4, "control.feedforward": ff,
+               "stiffness": k1, "status": "complete", "message": "",
+               "ss_pos_max_mm": float(rng.uniform(0.1, 1)), "pos_max_mm": 1.0 + i,
+               "ori_max_mrad": 2.0, "motor_speed_over_max": 0.1,
+               "pole_max_controlled": 0.99,
+               **{f"tau_spring_over_TR_{j}": 0.1 * j for j in range(1, 7)}}
+        if i == 5:
+            row.update(status="diverged", message="the simulation diverged at t = 1 s",
+                       ss_pos_max_mm=float("nan"), pos_max_mm=float("nan"))
+        rows.append(row)
+        runs.append(Run(i, i // 4, i % 4, {"control.feedforward": ff, "stiffness": k1},
+                        (f"control.feedforward={ff}", f"robot.gears.HFUS-20.K1={16000 * k1}")))
+    return rows, runs
+
+
+def test_sweep_page_plots_every_run_against_its_keys(tmp_path):
+    from ur5_hd.sweep import html as sweep_html
+
+    rows, runs = _sweep_rows()
+    path = sweep_html.write(tmp_path, rows, ["control.feedforward", "stiffness"],
+                            ["control.feedforward"], runs, "demo")
+    text = path.read_text()
+    data = json.loads(re.search(r"id='ur5-data'>(.*?)</script>", text, re.S).group(1)
+                      .replace("<\\/", "</"))
+    fig = next(f for f in data["figures"] if f["id"] == "metric-ss_pos_max_mm")
+    panel2 = [tr for tr in fig["data"] if tr.get("xaxis") == "x2"]
+    points = {i: (x, y) for tr in panel2 if tr["name"] != "failed (status)"
+              for i, x, y in zip(tr["customdata"], tr["x"], _decode(tr["y"]))}
+    assert sorted(points) == [i for i in range(8) if i != 5]
+    for i, (x, y) in points.items():
+        assert x == rows[i]["stiffness"]
+        assert y == pytest.approx(rows[i]["ss_pos_max_mm"], rel=1e-6)
+    failed = [tr for tr in panel2 if tr["name"] == "failed (status)"]
+    assert failed and failed[0]["customdata"] == [5]
+    par = next(f for f in data["figures"] if f["id"] == "parallel")
+    assert len(par["data"][0]["dimensions"][0]["values"]) == 7
+    for r in runs:
+        assert f"<tr id='run-{r.index}'>" in text
+        assert html_escape(f"--set robot.gears.HFUS-20.K1={16000 * r.values['stiffness']}") in text
+    assert "the simulation diverged at t = 1 s" in text
+
+
+def html_escape(s: str) -> str:
+    import html
+
+    return html.escape(s)

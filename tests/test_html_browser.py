@@ -102,3 +102,22 @@ def test_slider_moves_the_arm_and_the_time_cursor(loaded):
         return d.layout.shapes.filter(s => s.type === 'line').map(s => s.x0); })()""")
     assert cursors and all(abs(x - t_last) < 1e-6 for x in cursors)
     assert abs(t_last - 2.0) < 1e-3
+
+
+def test_sweep_page_draws_offline(tmp_path):
+    from test_html import _sweep_rows
+    from ur5_hd.sweep import html as sweep_html
+
+    rows, runs = _sweep_rows()
+    path = sweep_html.write(tmp_path, rows, ["control.feedforward", "stiffness"],
+                            ["control.feedforward"], runs, "demo")
+    with browser.browser() as b:
+        page, messages, blocked = browser.open_offline(b, path)
+        page.wait_for_function("window.ur5Report && window.ur5Report.done",
+                               timeout=LOAD_TIMEOUT_MS)
+        assert blocked == [] and [m for m in messages if m[0] in ("error", "pageerror")] == []
+        status = page.evaluate("window.ur5Report")
+        assert status["drawn"] == status["total"] == 7 and status["errors"] == []
+        points = page.evaluate("""document.querySelectorAll(
+            '#plot-metric-ss_pos_max_mm .scatterlayer .point').length""")
+        assert points == 2 * 8          # every run in both panels, the failed one as a cross

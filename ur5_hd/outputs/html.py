@@ -33,8 +33,8 @@ from ur5_hd.outputs.run import NEEDS_PLOTS, RunData, find_window, load_run
 
 #: a series is decimated to at most twice this many points (see the module's docstring):
 #: a full-width plot, and one panel of the two-column grids
-DISPLAY_BUCKETS = 1000
-PANEL_BUCKETS = 500
+DISPLAY_BUCKETS = 600
+PANEL_BUCKETS = 300
 ASSETS = Path(__file__).with_name("html_assets")
 COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")
 LIMIT_DASH = {"TR": ("#ff7f0e", "dash"), "TM": ("#d62728", "dot"),
@@ -419,29 +419,39 @@ def video_html(run: RunData, video: bool | None = None) -> str:
 
 # ---- the page ------------------------------------------------------------------------------
 
-def render_html(run: RunData, video: bool | None = None) -> str:
-    """The page's text; ``video``: whether it shows video.mp4 (None: if the file exists)."""
+def page(title: str, body: str, figs: list[dict], replay: dict | None = None) -> str:
+    """A whole self-contained page: ``body`` (HTML, holding a ``<div class='plot'
+    id='plot-<id>'>`` for each figure), the figures' data and the page's script, plotly.js
+    embedded once. ``replay``: the frames of a replay plot (id ``replay``), if any."""
     import plotly.offline
 
-    figs, frames = figures(run)
-    payload = {"figures": figs, "replay": frames}
+    payload = {"figures": figs, "replay": replay}
     blob = json.dumps(payload, separators=(",", ":")).replace("</", "<\\/")
     css = (ASSETS / "report.css").read_text()
     js = (ASSETS / "report.js").read_text()
-    divs = "".join(f"<div class='plot' id='plot-{f['id']}'></div>" for f in figs[1:])
-    title = html.escape(f"ur5-hd run {run.path.name}")
+    title = html.escape(title)
     return (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{title}</title>"
-            f"<style>{css}</style></head><body><h1>{title}</h1>"
-            f"<div class='top'><div class='replay'><div class='plot' id='plot-replay'></div>"
-            f"{REPLAY_CONTROLS}</div><section class='summary'><h2>Summary</h2>"
-            f"{summary_html(run)}</section></div>"
-            f"{divs}{video_html(run, video)}"
-            f"<section><h2>Metrics and configuration</h2>"
-            f"{_flat_table(run.metrics, 'metrics.json')}"
-            f"{_flat_table(run.config, 'config.yaml (the resolved scenario)')}</section>"
+            f"<style>{css}</style></head><body><h1>{title}</h1>{body}"
             f"<script>{plotly.offline.get_plotlyjs()}</script>"
             f"<script type='application/json' id='ur5-data'>{blob}</script>"
             f"<script>{js}</script></body></html>")
+
+
+def plot_divs(figs: list[dict]) -> str:
+    return "".join(f"<div class='plot' id='plot-{f['id']}'></div>" for f in figs)
+
+
+def render_html(run: RunData, video: bool | None = None) -> str:
+    """The page's text; ``video``: whether it shows video.mp4 (None: if the file exists)."""
+    figs, frames = figures(run)
+    body = (f"<div class='top'><div class='replay'><div class='plot' id='plot-replay'></div>"
+            f"{REPLAY_CONTROLS}</div><section class='summary'><h2>Summary</h2>"
+            f"{summary_html(run)}</section></div>"
+            f"{plot_divs(figs[1:])}{video_html(run, video)}"
+            f"<section><h2>Metrics and configuration</h2>"
+            f"{_flat_table(run.metrics, 'metrics.json')}"
+            f"{_flat_table(run.config, 'config.yaml (the resolved scenario)')}</section>")
+    return page(f"ur5-hd run {run.path.name}", body, figs, frames)
 
 
 REPLAY_CONTROLS = ("<div class='controls' id='replay-controls'><button id='replay-play' "

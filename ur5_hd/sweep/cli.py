@@ -3,7 +3,7 @@
 
 Checks the spec and every grid point's scenario before computing, then computes the runs
 missing from ``DIR`` (all of them unless ``--resume``) on the chosen backend, writing the
-table as rows finish, then the figures and ``summary.md``. ``DIR`` (default
+table as rows finish, then the figures, ``summary.md`` and ``sweep.html``. ``DIR`` (default
 ``runs/sweep-<name>-<UTC time>``) carries the ur5-hd marker (kind ``sweep``): an existing
 one is replaced only with ``--overwrite``, continued only with ``--resume`` (and only if it
 holds the same expanded runs). Ctrl-C stops the workers and leaves the table of the rows
@@ -92,8 +92,11 @@ def cli_sweep(args) -> int:
     rows = tab.sorted_rows()
     figs = figures.draw(out, rows, params, list(sp.grid), list(sp.random))
     summary.write(out, sp, rows, len(runs), backend.name, wall, figs)
+    from ur5_hd.sweep import html as sweep_html
+
+    sweep_html.write(out, rows, params, list(sp.grid), runs, sp.name)
     bad = sum(r["status"] != "complete" for r in rows)
     print(f"wrote {out}: {len(rows)} rows ({n} computed now in {wall:.1f} s"
           + (f", {bad} not complete: see summary.md" if bad else "") + "), results.parquet, "
-          f"results.csv, summary.md, {len(figs)} figures")
+          f"results.csv, summary.md, sweep.html, {len(figs)} figures")
     return 0
