@@ -84,7 +84,7 @@ def test_page_holds_the_runs_series(run_dir, written):
     run = load_run(run_dir)
     r = run.results
     figs = {f["id"]: f for f in data["figures"]}
-    assert {"replay", "joint-errors", "workspace-error", "motor-torques",
+    assert {"joint-errors", "workspace-error", "motor-torques",
             "flexspline-torques", "link-speeds", "motor-speeds", "stiffness",
             "transmission"} <= set(figs)
     t = r["t"]
@@ -105,6 +105,9 @@ def test_page_holds_the_runs_series(run_dir, written):
     assert _decode(rp["pos"]).size == len(T) * rp["geoms"] * 3
     np.testing.assert_allclose(_decode(rp["pos"]).reshape(len(T), rp["geoms"], 3)[0],
                                replay_first_poses(run), atol=1e-6)
+    assert max(rp["faces"]) == len(rp["owner"]) - 1 and len(rp["faces"]) % 3 == 0
+    np.testing.assert_allclose(_decode(rp["desired"]).reshape(-1, 3)[0], r["ee_pos_des"][0],
+                               atol=1e-6)
 
 
 def replay_first_poses(run):
@@ -212,3 +215,33 @@ def html_escape(s: str) -> str:
     import html
 
     return html.escape(s)
+
+
+def test_bode_page_keeps_every_resonance_and_notch(tmp_path):
+    from ur5_hd.outputs import bode_html
+
+    f = np.linspace(1.0, 2400.0, 9597)                      # 0.25 Hz lines
+    s = 2j * np.pi * f[:, None]
+    wr = 2 * np.pi * np.array([45.0, 34.0, 40.0, 94.0, 208.0, 1092.0])
+    wa = 0.7 * wr
+    H_link = 1.0 / (s**2 + 2 * 0.005 * wr * s + wr**2)     # a sharp resonance per joint
+    H_motor = H_link * (s**2 + 2 * 0.002 * wa * s + wa**2) / wa**2   # and a notch
+    z = dict(freq_hz=f, H_link_sim=H_link, H_link_model=H_link * 1.01, H_motor_sim=H_motor,
+             H_motor_model=H_motor, H_link_coupled=H_link, H_motor_coupled=H_motor)
+    np.savez(tmp_path / "frequency.npz", **z)
+    (tmp_path / "frequency.json").write_text(json.dumps({"joints": [{"resonance_hz": 45.0}]}))
+    path = bode_html.write_bode_html(tmp_path)
+    data = json.loads(re.search(r"id='ur5-data'>(.*?)</script>", path.read_text(), re.S)
+                      .group(1).replace("<\\/", "</"))
+    assert [fig["id"] for fig in data["figures"]] == [f"bode-{j}" for j in range(1, 7)]
+    for j, fig in enumerate(data["figures"]):
+        mag = [tr for tr in fig["data"] if tr.get("yaxis") is None]
+        x = _decode(mag[0]["x"])
+        assert len(x) < 0.5 * len(f)
+        link_sim = next(tr for tr in mag if tr["name"] == "q / tau_w: simulated, others held")
+        idx = np.searchsorted(f, x.astype(float) - 1e-3)
+        np.testing.assert_allclose(_decode(link_sim["y"]), 20 * np.log10(abs(H_link[idx, j])),
+                                   atol=1e-3)
+        # the sample at the resonance peak and the one at the notch are kept
+        assert np.argmax(abs(H_link[:, j])) in idx
+        assert np.argmin(abs(H_motor[:, j])) in idx

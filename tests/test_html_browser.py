@@ -24,14 +24,20 @@ LOAD_TIMEOUT_MS = 180_000        # software WebGL on a shared machine is slow
 
 
 @pytest.fixture(scope="module")
-def loaded(tmp_path_factory):
+def chromium():
+    """One browser for the module (Playwright's sync API runs one at a time per thread)."""
+    with browser.browser() as b:
+        yield b
+
+
+@pytest.fixture(scope="module")
+def loaded(tmp_path_factory, chromium):
     run_dir = write_fake_run(tmp_path_factory.mktemp("browser") / "run", 2.0)
     path = write_html(run_dir)
-    with browser.browser() as b:
-        page, messages, blocked = browser.open_offline(b, path)
-        page.wait_for_function("window.ur5Report && window.ur5Report.done",
-                               timeout=LOAD_TIMEOUT_MS)
-        yield page, messages, blocked
+    page, messages, blocked = browser.open_offline(chromium, path)
+    page.wait_for_function("window.ur5Report && window.ur5Report.done",
+                           timeout=LOAD_TIMEOUT_MS)
+    yield page, messages, blocked
 
 
 def _png(data: bytes) -> np.ndarray:
@@ -55,23 +61,25 @@ def test_every_plot_draws(loaded):
     page, _, _ = loaded
     status = page.evaluate("window.ur5Report")
     ids = page.evaluate("[...document.querySelectorAll('.plot')].map(d => d.id)")
-    assert status["drawn"] == status["total"] == len(ids) >= 9
+    assert status["drawn"] == status["total"] == len(ids) >= 8
+    assert status["replayDrawn"]
+    replay = _png(page.locator("#replay").screenshot())
+    assert replay.std() > 5, "the replay looks blank"
     for pid in ids:
         kind = page.evaluate(f"""(() => {{ const d = document.getElementById('{pid}');
             return {{plotly: d.classList.contains('js-plotly-plot'),
                      traces: (d._fullData || []).filter(t => t.visible === true).length,
-                     lines: d.querySelectorAll('path.js-line').length,
-                     gl: d.querySelectorAll('canvas').length}}; }})()""")
+                     lines: d.querySelectorAll('path.js-line').length}}; }})()""")
         assert kind["plotly"] and kind["traces"] > 0, pid
-        assert kind["lines"] > 0 or kind["gl"] > 0, pid
+        assert kind["lines"] > 0, pid
         img = _png(page.locator(f"#{pid}").screenshot())
         assert img.std() > 5, f"{pid} looks blank"
 
 
 def test_slider_moves_the_arm_and_the_time_cursor(loaded):
     page, _, _ = loaded
-    replay = page.locator("#plot-replay")
-    page.evaluate("document.getElementById('plot-replay').scrollIntoView()")
+    replay = page.locator("#replay")
+    page.evaluate("document.getElementById('replay').scrollIntoView()")
     last = int(page.get_attribute("#replay-slider", "max"))
     assert last >= 10
 
@@ -87,10 +95,10 @@ def test_slider_moves_the_arm_and_the_time_cursor(loaded):
     assert changed.sum() > 200, "the arm did not move"
     # where the pictures differ is where the arm is in either: the pixels that change when
     # its mesh is hidden
-    page.evaluate("Plotly.restyle('plot-replay', {visible: false}, [0])")
-    page.wait_for_timeout(500)
+    page.evaluate("window.ur5Replay.view.hideArm = true; window.ur5Replay.redraw()")
+    page.wait_for_timeout(300)
     empty = _png(replay.screenshot())
-    page.evaluate("Plotly.restyle('plot-replay', {visible: true}, [0])")
+    page.evaluate("window.ur5Replay.view.hideArm = false; window.ur5Replay.redraw()")
     arm = (np.abs(a - empty).sum(axis=2) > 30) | (np.abs(b - empty).sum(axis=2) > 30)
     assert arm.sum() > 200
     from scipy.ndimage import binary_dilation
@@ -104,20 +112,19 @@ def test_slider_moves_the_arm_and_the_time_cursor(loaded):
     assert abs(t_last - 2.0) < 1e-3
 
 
-def test_sweep_page_draws_offline(tmp_path):
+def test_sweep_page_draws_offline(tmp_path, chromium):
     from test_html import _sweep_rows
     from ur5_hd.sweep import html as sweep_html
 
     rows, runs = _sweep_rows()
     path = sweep_html.write(tmp_path, rows, ["control.feedforward", "stiffness"],
                             ["control.feedforward"], runs, "demo")
-    with browser.browser() as b:
-        page, messages, blocked = browser.open_offline(b, path)
-        page.wait_for_function("window.ur5Report && window.ur5Report.done",
-                               timeout=LOAD_TIMEOUT_MS)
-        assert blocked == [] and [m for m in messages if m[0] in ("error", "pageerror")] == []
-        status = page.evaluate("window.ur5Report")
-        assert status["drawn"] == status["total"] == 7 and status["errors"] == []
-        points = page.evaluate("""document.querySelectorAll(
-            '#plot-metric-ss_pos_max_mm .scatterlayer .point').length""")
-        assert points == 2 * 8          # every run in both panels, the failed one as a cross
+    page, messages, blocked = browser.open_offline(chromium, path)
+    page.wait_for_function("window.ur5Report && window.ur5Report.done",
+                           timeout=LOAD_TIMEOUT_MS)
+    assert blocked == [] and [m for m in messages if m[0] in ("error", "pageerror")] == []
+    status = page.evaluate("window.ur5Report")
+    assert status["drawn"] == status["total"] == 7 and status["errors"] == []
+    points = page.evaluate("""document.querySelectorAll(
+        '#plot-metric-ss_pos_max_mm .scatterlayer .point').length""")
+    assert points == 2 * 8              # every run in both panels, the failed one as a cross

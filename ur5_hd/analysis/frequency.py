@@ -526,7 +526,8 @@ def plot(res: FrequencyResult, folder: Path, size=(1500, 1000), dpi: int = 100) 
 
 
 def write(res: FrequencyResult, out: Path, overwrite: bool, config, figures: bool = True) -> Path:
-    """``out/frequency.npz``, ``out/frequency.json`` and ``out/figures/bode_joint{i}.png``,
+    """``out/frequency.npz``, ``out/frequency.json``, ``out/figures/bode_joint{i}.png`` and
+    ``out/frequency.html`` (:mod:`ur5_hd.outputs.bode_html`),
     staged and renamed into place (:func:`ur5_hd.io.staged_output_dir`, kind
     ``frequency``)."""
     from ur5_hd.io import atomic_savez, atomic_write_json, staged_output_dir
@@ -541,4 +542,7 @@ def write(res: FrequencyResult, out: Path, overwrite: bool, config, figures: boo
         if figures:
             oc = config.output
             plot(res, stage / "figures", oc.figure_size_px, oc.figure_dpi)
+            from ur5_hd.outputs.bode_html import write_bode_html
+
+            write_bode_html(stage)                      # frequency.html, the Bode page
     return out

@@ -1,20 +1,21 @@
 """``run_dir/report.html``: the run as one self-contained interactive page.
 
 The page embeds plotly.js once (from the installed ``plotly`` package) and loads nothing
-else: no network, no file besides the run's own ``video.mp4`` when it exists. It shows the
-time series (joint and workspace errors, motor and flexspline torques against TR / TM,
-link and motor speeds against their limits), the desired ellipse and the flange trace in
-3D, a 3D replay of the arm (:mod:`ur5_hd.outputs.replay`) with a time slider and a play
-button that move a time cursor on every time-series plot (a click on a plot moves the
-replay there), the gears' stiffness loops and transmission error, and the metrics and
-configuration tables.
+else: no network, no file besides the run's own ``video.mp4`` when it exists. It shows a 3D
+replay of the arm (:mod:`ur5_hd.outputs.replay`: the model's link and rotor geoms, drawn
+by the page's own script on a 2D canvas, no WebGL) with a time slider and a play button
+that move a time cursor on every time-series plot (a click on a plot moves the replay
+there), the summary, the time series (joint and workspace errors, motor and flexspline
+torques against TR / TM, link and motor speeds against their limits), the gears' stiffness
+loops and transmission error, and the metrics and configuration tables.
 
-Display decimation: a time series longer than twice a plot's bucket count (
-:data:`DISPLAY_BUCKETS` for a full-width plot, :data:`PANEL_BUCKETS` for a panel of a
-two-column grid, about one bucket per horizontal pixel) is cut into that many equal runs of
-samples and each run keeps its minimum and its maximum (in time order). The drawn envelope,
-peaks included, is then the one the full series would draw at that width; zooming in past
-it shows the kept samples only. Arrays are stored as float32 base64 (plotly.js typed-array specs).
+Display decimation: a time series longer than twice a plot's bucket count
+(:data:`DISPLAY_BUCKETS` for a full-width plot, :data:`PANEL_BUCKETS` for a panel of a
+two-column grid, about one bucket per two horizontal pixels) is cut into that many equal
+runs of samples and each run keeps its minimum and its maximum (in time order). The drawn
+envelope, peaks included, is then the one the full series would draw at that width;
+zooming in past it shows the kept samples only. Arrays are stored as float32 base64
+(plotly.js typed-array specs).
 """
 
 from __future__ import annotations
@@ -240,36 +241,10 @@ def fig_speeds(run: RunData) -> tuple[dict, dict]:
     return link, motor
 
 
-def _scene(pts: np.ndarray, margin: float = 0.05) -> dict:
-    """A 3D scene with equal scales on the three axes, spanning ``pts`` (n, 3) [m]."""
-    lo, hi = pts.min(axis=0) - margin, pts.max(axis=0) + margin
-    span = hi - lo
-    s = span / span.max()
-    axis = {"nticks": 4, "showspikes": False}
-    return {"xaxis": {"title": {"text": "x [m]"}, "range": [lo[0], hi[0]], **axis},
-            "yaxis": {"title": {"text": "y [m]"}, "range": [lo[1], hi[1]], **axis},
-            "zaxis": {"title": {"text": "z [m]"}, "range": [lo[2], hi[2]], **axis},
-            "aspectmode": "manual", "aspectratio": {"x": s[0], "y": s[1], "z": s[2]},
-            "camera": {"eye": {"x": -1.4, "y": -1.2, "z": 0.9}}}
-
-
-def _path3d(p: np.ndarray, name: str, colour: str, dash: str | None = None,
-            step: int = 1) -> dict:
-    p = np.asarray(p, float)[::step]
-    tr = {"type": "scatter3d", "mode": "lines", "name": name, "x": typed(p[:, 0]),
-          "y": typed(p[:, 1]), "z": typed(p[:, 2]), "line": {"color": colour, "width": 4}}
-    if dash:
-        tr["line"]["dash"] = dash
-    return tr
-
-
-def _path_step(n: int) -> int:
-    return max(1, n // (2 * DISPLAY_BUCKETS))
-
-
-def replay_figure(run: RunData) -> tuple[dict, dict]:
-    """The replay plot (the arm's mesh at the first frame, the desired path) and the frames'
-    data the page animates it with."""
+def replay_data(run: RunData) -> dict:
+    """What the page's replay draws: the arm's mesh in each geom's frame, the geoms' poses
+    at the replay's frames, the desired ellipse and the flange's trace (decimated to
+    :data:`DISPLAY_BUCKETS` points), and the scene's centre and radius [m]."""
     from ur5_hd.model import build_model
     from ur5_hd.outputs import replay
 
@@ -280,30 +255,18 @@ def replay_figure(run: RunData) -> tuple[dict, dict]:
     k = replay.frame_indices(r["t"])
     ratio = _gears(run)[0]
     pos, rot = replay.poses(model, geoms, r["q"][k], r["q_w"][k] / ratio)
-    first = replay.place(geo, pos[0], rot[0])
-    all_pts = np.vstack([replay.place(geo, pos[j], rot[j]) for j in (0, len(k) // 2, -1)]
-                        + [r["ee_pos_des"], np.zeros((1, 3))])
-    step = _path_step(len(r["t"]))
-    mesh = {"type": "mesh3d", "name": "arm", "x": first[:, 0].tolist(),
-            "y": first[:, 1].tolist(), "z": first[:, 2].tolist(),
-            "i": geo.faces[:, 0].tolist(), "j": geo.faces[:, 1].tolist(),
-            "k": geo.faces[:, 2].tolist(), "facecolor": geo.face_rgb, "flatshading": True,
-            "lighting": {"ambient": 0.55, "diffuse": 0.6, "specular": 0.1},
-            "hoverinfo": "skip", "showlegend": False}
-    data = [mesh, _path3d(r["ee_pos_des"], "desired ellipse", "#000000", "dash", step),
-            _path3d(r["ee_pos"], "flange trace (simulated)", "#1f77b4", None, step)]
-    fig = {"id": "replay", "time": False, "data": data,
-           "layout": {"title": {"text": "Replay: the model's link boxes and rotor cylinders "
-                                        "at the recorded angles,<br>the desired ellipse and "
-                                        "the flange's trace",
-                                "font": {"size": 13}}, "height": 480, "uirevision": "keep",
-                      "legend": {"orientation": "h", "y": 0},
-                      "margin": {"l": 0, "r": 0, "t": 50, "b": 0}, "scene": _scene(all_pts)}}
-    frames = {"t": typed(r["t"][k]), "pos": typed(pos),
-              "rot": typed(rot), "geoms": len(geoms),
-              "vertices": typed(geo.vertices),
-              "owner": geo.geom_of_vertex.astype(int).tolist(), "names": geo.names}
-    return fig, frames
+    pts = np.vstack([replay.place(geo, pos[j], rot[j]) for j in (0, len(k) // 2, -1)]
+                    + [r["ee_pos_des"], np.zeros((1, 3))])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    step = max(1, len(r["t"]) // DISPLAY_BUCKETS)
+    rgb = (np.clip(model.geom_rgba[geoms, :3], 0, 1) * 255).round().astype(int)
+    return {"t": typed(r["t"][k]), "pos": typed(pos), "rot": typed(rot), "geoms": len(geoms),
+            "vertices": typed(geo.vertices),
+            "owner": geo.geom_of_vertex.astype(int).tolist(),
+            "faces": geo.faces.astype(int).ravel().tolist(),
+            "rgb": rgb.tolist(), "names": geo.names,
+            "desired": typed(r["ee_pos_des"][::step]), "flange": typed(r["ee_pos"][::step]),
+            "center": ((lo + hi) / 2).tolist(), "radius": float(np.linalg.norm(hi - lo) / 2)}
 
 
 def _arrays(run: RunData, name: str) -> dict[str, np.ndarray]:
@@ -353,14 +316,11 @@ def fig_transmission(run: RunData) -> dict:
 
 
 def figures(run: RunData) -> tuple[list[dict], dict]:
-    """The page's plots in order, and the replay's frames."""
+    """The page's plots in order, and the replay's data."""
     link, motor = fig_speeds(run)
-    replay_fig, frames = replay_figure(run)
-    # the replay first: the page places it beside the summary
-    figs = [replay_fig, fig_joint_errors(run), fig_workspace_error(run), fig_motor_torques(run),
-            fig_flexspline_torques(run), link, motor,
-            fig_stiffness(run), fig_transmission(run)]
-    return figs, frames
+    figs = [fig_joint_errors(run), fig_workspace_error(run), fig_motor_torques(run),
+            fig_flexspline_torques(run), link, motor, fig_stiffness(run), fig_transmission(run)]
+    return figs, replay_data(run)
 
 
 # ---- tables --------------------------------------------------------------------------------
@@ -444,16 +404,19 @@ def plot_divs(figs: list[dict]) -> str:
 def render_html(run: RunData, video: bool | None = None) -> str:
     """The page's text; ``video``: whether it shows video.mp4 (None: if the file exists)."""
     figs, frames = figures(run)
-    body = (f"<div class='top'><div class='replay'><div class='plot' id='plot-replay'></div>"
-            f"{REPLAY_CONTROLS}</div><section class='summary'><h2>Summary</h2>"
-            f"{summary_html(run)}</section></div>"
-            f"{plot_divs(figs[1:])}{video_html(run, video)}"
+    body = (f"<div class='top'><div class='replay'>{REPLAY_VIEW}{REPLAY_CONTROLS}</div>"
+            f"<section class='summary'><h2>Summary</h2>{summary_html(run)}</section></div>"
+            f"{plot_divs(figs)}{video_html(run, video)}"
             f"<section><h2>Metrics and configuration</h2>"
             f"{_flat_table(run.metrics, 'metrics.json')}"
             f"{_flat_table(run.config, 'config.yaml (the resolved scenario)')}</section>")
     return page(f"ur5-hd run {run.path.name}", body, figs, frames)
 
 
+REPLAY_VIEW = ("<p class='caption'>Replay: the model's link boxes and rotor cylinders at the "
+               "recorded angles, the desired ellipse (dashed) and the flange's trace (blue). "
+               "Drag to turn the view, scroll to zoom.</p><canvas id='replay' width='720' "
+               "height='480'></canvas>")
 REPLAY_CONTROLS = ("<div class='controls' id='replay-controls'><button id='replay-play' "
                    "type='button'>play</button><input id='replay-slider' type='range' min='0' "
                    "value='0' step='1'><span id='replay-time'>t = 0 s</span></div>")
