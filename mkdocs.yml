@@ -2,6 +2,7 @@ site_name: ur5-hd
 site_description: The UR5 arm with a Harmonic Drive per joint, simulated in MuJoCo and controlled along a workspace ellipse
 docs_dir: docs
 site_dir: site
+use_directory_urls: false
 strict: true
 theme:
   name: material

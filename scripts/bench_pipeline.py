@@ -1,6 +1,6 @@
 #!/usr/bin/env python
-"""Wall time of ``ur5-hd simulate`` end to end (the README's cold / warm targets: < 15 s from
-an empty cache, < 5 s warm with figures).
+"""Wall time of ``ur5-hd simulate`` end to end (the cold / warm targets of docs/accuracy.md:
+< 15 s from an empty cache, < 5 s warm with figures).
 
 Each repetition runs, as separate processes (Python start-up and imports included), the
 default scenario (plus ``--set`` overrides) into a temporary folder: once with an empty

@@ -1,6 +1,6 @@
 #!/usr/bin/env python
 """Speed of the closed-loop simulation (target: real-time factor >= 15, ratio to bare
-MuJoCo stepping <= 2.5, see the README's table of measured figures).
+MuJoCo stepping <= 2.5, see the table of measured figures in docs/accuracy.md).
 
 Prints, for the default scenario (the start ramp + 2 laps), the median over ``--repeat`` runs
 of the wall time of the closed-loop loop, its real-time factor, and the ratio to bare MuJoCo

@@ -262,7 +262,7 @@ def _case_task(args):
 #: Peak flexspline torques below this fraction of the gear's TR are compared with the
 #: absolute bound 1 % of it (1e-3 TR): the wrist joints' peaks (joint 5: 2e-3 TR, joint 6:
 #: 5e-5 TR) are the ringing of the stuck-rotor 215 Hz mode and the 1.09 kHz wrist-3 mode
-#: (joint 5's grows slowly, README "Feedback gains"; joint 6's lies above the Nyquist
+#: (joint 5's grows slowly, docs/control.md "Feedback gains"; joint 6's lies above the Nyquist
 #: frequency), not converged at 100 us either, and far from any limit
 TORQUE_FLOOR = 0.1
 #: Absolute floors of the 1 % bound of the report scheme: 1 um [mm] and 1 urad [mrad] (the

@@ -1,6 +1,6 @@
 """ur5-hd: the UR5 arm with a Harmonic Drive in every joint, simulated in MuJoCo.
 
-Public API (see the README):
+Public API (see docs/api.md):
 
 * :func:`load_robot`, :func:`load_scenario` -- validated configs;
 * :func:`build_model`, :func:`to_xml` -- the MJCF model (flexible or rigid);

@@ -3,7 +3,7 @@
 Every command prints errors as one line ``error: ...`` (exit status 2) instead of a
 traceback -- ur5-hd's own errors and the operating system's (``cannot write '<path>': ...``).
 This module only parses and dispatches; the handlers are :mod:`ur5_hd.commands` (one module
-per stage), loaded only for the command that runs. See ``ur5-hd --help`` and the README.
+per stage), loaded only for the command that runs. See ``ur5-hd --help`` and docs/usage.md.
 """
 
 from __future__ import annotations

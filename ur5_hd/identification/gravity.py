@@ -1,6 +1,6 @@
 """Gravity experiment (seed section 6.2, Figure 15): the torques that hold the arm at rest.
 
-Sign convention (stated once, here and in the README)::
+Sign convention (stated once, here and in docs/model.md)::
 
     tau_hold(q) = G(q)      the torque each joint must apply to its link to hold the arm
                             at rest [Nm]: at standstill the link equation

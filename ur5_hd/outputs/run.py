@@ -1,6 +1,6 @@
 """A run folder written by ``ur5-hd simulate``, loaded and checked.
 
-Layout (see the README): ``results.npz`` (time series sampled at the control period),
+Layout (see docs/usage.md): ``results.npz`` (time series sampled at the control period),
 ``metrics.json``, ``config.yaml`` (the fully resolved scenario), and copies of
 ``trajectory.npz``, ``inertia.npz`` + ``inertia.csv`` and ``gravity.npz``. A folder that
 misses a file or a key is refused with :class:`RunFolderError` naming what is wrong; so is

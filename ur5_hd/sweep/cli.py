@@ -23,7 +23,7 @@ from ur5_hd.progress import say
 def add_parser(sub) -> None:
     p = sub.add_parser("sweep", help="many runs over a grid / random draws of config keys, "
                                      "on all cores or a Dask cluster, into one table")
-    p.add_argument("spec", type=Path, help="sweep spec YAML (see the README; its JSON "
+    p.add_argument("spec", type=Path, help="sweep spec YAML (see docs/sweeps.md; its JSON "
                                             "Schema: ur5-hd schema sweep)")
     p.add_argument("--out", type=Path, default=None,
                    help="output folder (default runs/sweep-<name>-<UTC time>)")
