@@ -221,6 +221,9 @@ def test_cache_key_changes_with_every_input():
         key = ik.cache_key(dataclasses.replace(config, robot=r))
         assert key not in keys
         keys.add(key)
+    # a periodic reference is cached as its solved laps, whatever its length
+    assert ik.cache_key(load_scenario(overrides=["trajectory.laps=3"]).config) == \
+        ik.cache_key(load_scenario(overrides=["trajectory.laps=200"]).config)
     # inputs that do not change the trajectory keep the key (link masses, other sections)
     heavier = dataclasses.replace(robot, links=(dataclasses.replace(
         robot.links[0], mass=robot.links[0].mass + 1.0),) + robot.links[1:])
@@ -234,13 +237,29 @@ def test_second_solve_reads_the_cache(monkeypatch):
     def boom(*args, **kwargs):
         raise AssertionError("recomputed although cached")
 
-    monkeypatch.setattr(ik, "_compute", boom)
+    monkeypatch.setattr(ik, "solve_full", boom)
+    monkeypatch.setattr(ik, "solve_lap", boom)
     second = ik.solve_trajectory(config)
     for a, b in zip(first, second):
         np.testing.assert_array_equal(a, b)
     other = load_scenario(overrides=SHORT + ["trajectory.height=0.6"]).config
     with pytest.raises(AssertionError, match="recomputed"):
         ik.solve_trajectory(other)
+
+
+def test_periodic_runs_of_any_length_share_one_cache_entry(monkeypatch, default):
+    """A periodic run's laps are solved once; a longer run reads them, and its solved
+    samples are the default run's (solved sample by sample, the same warm starts)."""
+    sc, traj = default
+    assert ik.lap_layout(sc.config.trajectory) is None
+    ik.solve_trajectory(load_scenario(overrides=["trajectory.laps=3"]).config)
+    monkeypatch.setattr(ik, "solve_lap", lambda *a, **k: pytest.fail("lap solved again"))
+    longer = ik.solve_trajectory(load_scenario(overrides=["trajectory.laps=5"]).config)
+    lay = ik.lap_layout(load_scenario(overrides=["trajectory.laps=5"]).config.trajectory)
+    n = len(traj.t)
+    assert len(longer.t) == n + 3 * lay.length and lay.start + lay.length == n - 1
+    for key in ("q", "d4q"):
+        np.testing.assert_array_equal(getattr(longer, key)[:n - 1], getattr(traj, key)[:n - 1])
 
 
 def test_write_and_load(tmp_path, abrupt):

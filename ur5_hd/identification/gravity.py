@@ -12,7 +12,10 @@ Sign convention (stated once, here and in docs/model.md)::
                             plus sign (seed section 5).
 
 Model: ``tau_hold_model`` for every sample of the reference joint trajectory, by MuJoCo's
-inverse dynamics at zero velocity and acceleration (:func:`hold_torque_model`).
+inverse dynamics at zero velocity and acceleration (:func:`hold_torque_model`). A reference
+that repeats a lap (:func:`periodic_prefix`) is computed, held and cached
+over those samples only and repeated, so the cost and the cache entry do not grow with
+``trajectory.laps``.
 
 Experiment: for ``hold_samples`` samples of the reference evenly spaced in the path phase
 over one lap (evenly in time for a reference shorter than a lap), the flexible arm (gravity on) is put
@@ -47,14 +50,17 @@ import numpy as np
 
 from ur5_hd.arm import Arm
 from ur5_hd.cache import cached
-from ur5_hd.config import N_JOINTS, RobotConfig, ScenarioConfig, digest
+from ur5_hd.config import N_JOINTS, RobotConfig, ScenarioConfig, TrajectoryConfig, digest
 from ur5_hd.identification import rig
 from ur5_hd.io import atomic_savez
 from ur5_hd.model import build_model
 from ur5_hd.progress import Progress
 from ur5_hd.trajectory import Phase, phase
 
-ALGORITHM = "gravity-3"
+ALGORITHM = "gravity-4"
+#: A reference repeats a lap when its joint angles equal the lap's, up to whole
+#: turns, within this [rad] (the periodic reference of ur5_hd.ik repeats it exactly).
+PERIODIC_TOLERANCE = 1e-12
 #: identification fields the gravity result provably does not depend on (the inertia
 #: experiment's settings and the choice of J_i; tests/test_identification.py checks the
 #: result is unchanged when they change); every other field is in the key
@@ -140,35 +146,59 @@ def hold_pose(arm: Arm, config: ScenarioConfig, q_ref: np.ndarray, tau_guess: np
     return acc / n_read
 
 
-def measured_indices(phi: np.ndarray, count: int) -> np.ndarray:
+def measured_indices(phi: np.ndarray, count: int, covers_lap: bool | None = None) -> np.ndarray:
     """Indices of ``count`` samples of the reference: evenly spaced in the path phase ``phi``
     [rad] over the first lap when the reference covers one (the controller's gravity is a
     fit over the phase, so the poses must cover the lap however many laps the run has;
     samples evenly spaced in time can leave half the ellipse unmeasured), else evenly
-    spaced in time (first and last sample included)."""
+    spaced in time (first and last sample included). ``covers_lap`` says whether the whole
+    reference covers a lap when ``phi`` is only its beginning (None: ``phi`` is all of it)."""
     phi = np.asarray(phi, dtype=float)
     n = len(phi)
     rel = np.abs(phi - phi[0])                    # non-decreasing along the reference
-    if rel[-1] < 2 * np.pi:
+    if not (rel[-1] >= 2 * np.pi if covers_lap is None else covers_lap):
         return np.unique(np.linspace(0, n - 1, min(count, n)).round().astype(int))
     targets = 2 * np.pi * np.arange(count) / count
     return np.unique(np.searchsorted(rel, targets, side="left").clip(0, n - 1))
 
 
-def cache_key(config: ScenarioConfig, trajectory) -> str:
+def cache_key(config: ScenarioConfig, t: np.ndarray, q: np.ndarray,
+              periodic: bool = False) -> str:
     """Digest of every input of the gravity result: the whole robot config, the control
-    period [s], the identification section but :data:`KEY_EXCLUDES`, and the trajectory's
-    t [s] and q [rad] arrays."""
+    period [s], the identification section but :data:`KEY_EXCLUDES`, and the reference's
+    t [s] and q [rad] arrays (of a periodic reference the samples up to its repeated lap that
+    determine it, :func:`periodic_prefix`)."""
     return digest(ALGORITHM, config.robot, config.control_period,
                   rig.key_fields(config.identification, KEY_EXCLUDES),
-                  np.asarray(trajectory.t), np.asarray(trajectory.q))
+                  {"periodic": periodic}, np.asarray(t), np.asarray(q))
 
 
-def _compute(config: ScenarioConfig, trajectory, quiet: bool) -> dict[str, np.ndarray]:
-    t = np.asarray(trajectory.t, dtype=float)
-    q = np.asarray(trajectory.q, dtype=float)
+def periodic_prefix(config: ScenarioConfig, t: np.ndarray, q: np.ndarray):
+    """The :class:`ur5_hd.ik.LapLayout` of a reference that repeats a lap
+    (:func:`ur5_hd.ik.lap_layout`: its sample times, and joint angles equal to the lap's up
+    to whole turns, within :data:`PERIODIC_TOLERANCE`), else None. G(q) is 2 pi
+    periodic in every joint angle, so the hold torques of such a reference are those of
+    its samples up to the end of the repeated lap, and so are the held poses (they lie
+    within the first lap of phase)."""
+    from ur5_hd import ik
+
+    lay = ik.lap_layout(config.trajectory)
+    if lay is None or len(t) != lay.count or not np.array_equal(
+            t, np.arange(lay.count) * lay.period):
+        return None
+    s, L = lay.start, lay.length
+    for m in range(1, (lay.count - s + L - 1) // L):          # lap by lap: no n-sized temporaries
+        d = q[s + m * L:s + (m + 1) * L] - q[s:s + min(L, lay.count - s - m * L)]
+        if np.abs(d - 2 * np.pi * np.round(d / (2 * np.pi))).max() > PERIODIC_TOLERANCE:
+            return None
+    return lay
+
+
+def _compute(config: ScenarioConfig, t: np.ndarray, q: np.ndarray, quiet: bool,
+             covers_lap: bool | None = None) -> dict[str, np.ndarray]:
     tau_model = hold_torque_model(config.robot, q)
-    idx = measured_indices(phase(config.trajectory, t).phi, config.identification.hold_samples)
+    idx = measured_indices(phase(config.trajectory, t).phi, config.identification.hold_samples,
+                           covers_lap)
     arm = rig.make_rig(config.robot, gravity=True)
     bar = Progress("identify gravity", len(idx), quiet=quiet)
     measured = np.empty((len(idx), N_JOINTS))
@@ -180,8 +210,7 @@ def _compute(config: ScenarioConfig, trajectory, quiet: bool) -> dict[str, np.nd
                                 f"reference pose at t = {t[i]:g} s)")
         bar.update(j + 1)
     bar.done()
-    return {"t": t, "q_ref": q, "tau_hold_model": tau_model, "t_measured": t[idx],
-            "tau_hold_measured": measured}
+    return {"tau_hold_model": tau_model, "t_measured": t[idx], "tau_hold_measured": measured}
 
 
 def identify_gravity(config: ScenarioConfig, trajectory, *, use_cache: bool = True,
@@ -189,10 +218,23 @@ def identify_gravity(config: ScenarioConfig, trajectory, *, use_cache: bool = Tr
     """Hold torques along ``trajectory`` (a :class:`ur5_hd.ik.JointTrajectory` or anything
     with ``t`` [s] (n,) and ``q`` [rad] (n, 6)): the model's for every sample and the
     experiment's for ``identification.hold_samples`` of them."""
+    from ur5_hd import ik
+
     config = rig.at_converged_step(config)
-    arrays, _ = cached("gravity", cache_key(config, trajectory),
-                       lambda: _compute(config, trajectory, quiet), enabled=use_cache)
-    return GravityResult(**{k: np.asarray(arrays[k]) for k in GravityResult._fields})
+    t = np.asarray(trajectory.t, dtype=float)
+    q = np.asarray(trajectory.q, dtype=float)
+    lay = periodic_prefix(config, t, q)
+    # a periodic reference: up to its repeated lap and the next lap's first sample (whose
+    # phase completes the lap, as the held poses' spacing needs)
+    p = len(t) if lay is None else lay.start + lay.length + 1
+    arrays, _ = cached("gravity", cache_key(config, t[:p], q[:p], lay is not None),
+                       lambda: _compute(config, t[:p], q[:p], quiet,
+                                        None if lay is None else True), enabled=use_cache)
+    tau = np.asarray(arrays["tau_hold_model"])
+    if lay is not None:
+        tau = np.take(tau, ik.lap_source(lay)[0], axis=0)
+    return GravityResult(t, q, tau, np.asarray(arrays["t_measured"]),
+                         np.asarray(arrays["tau_hold_measured"]))
 
 
 def write_gravity(directory: str | Path, result: GravityResult) -> Path:
@@ -279,3 +321,49 @@ def along_path(fit: PhaseFit, ph: Phase) -> tuple[np.ndarray, np.ndarray, np.nda
     f0, f1, f2 = (fit.derivative(ph.phi, k) for k in (0, 1, 2))
     d1, d2 = ph.d1[:, None], ph.d2[:, None]
     return f0, f1 * d1, f2 * d1 ** 2 + f1 * d2
+
+
+class Gravity(NamedTuple):
+    """The gravity torques on the links the controller uses along the reference.
+
+    Attributes:
+        tau_g: (n, 6) gravity torque acting on each link [Nm] (seed sign, tau_g = -tau_hold).
+        rates: None (the feedforward differentiates the samples) or the (n, 6) first and
+            second time derivatives of ``tau_g`` [Nm/s, Nm/s^2] of the fit.
+        summary: metrics.json ``gravity``: the source, and the fit through the measured
+            poses with its residual against the model along the path [Nm].
+    """
+
+    tau_g: np.ndarray
+    rates: tuple | None
+    summary: dict
+
+
+def controller_gravity(trajectory: TrajectoryConfig, source: str,
+                       gravity: GravityResult) -> Gravity:
+    """tau_g along the reference of ``trajectory`` per ``identification.gravity_source`` =
+    ``source``, from the experiment's result ``gravity``.
+
+    ``measured`` (the report's choice, section 6.2): the hold torques of the experiment's
+    ``hold_samples`` poses, fitted over the path phase phi (the reference is q = Q(phi(t)),
+    start ramp included, so the gravity torque is a periodic function of phi alone;
+    :func:`fit_phase`), with the fit's exact time derivatives for the feedforward. ``model``: MuJoCo's exact G(q) at every sample, differentiated by the
+    feedforward's stencils. Either way the fit's residual against the model is reported."""
+    exact = gravity_torque(gravity)
+    fit = fit_phase(phase(trajectory, gravity.t_measured).phi,
+                    -np.asarray(gravity.tau_hold_measured, float))
+    ph = phase(trajectory, gravity.t)
+    fitted = along_path(fit, ph)
+    res = fitted[0] - exact
+    summary = {"source": source,
+               "held_poses": int(len(gravity.t_measured)),
+               "fit": {"what": "tau_g(phi) = a_0 + sum_k (a_k cos k phi + b_k sin k phi) "
+                               "through the measured poses, per joint",
+                       "harmonics": fit.harmonics.tolist(),
+                       "leave_one_out_rms_Nm": fit.loo_rms.tolist(),
+                       "residual_vs_model_Nm": {"max": np.abs(res).max(axis=0).tolist(),
+                                                "rms": np.sqrt((res ** 2).mean(axis=0)).tolist()},
+                       "used_by_controller": source == "measured"}}
+    if source == "model":
+        return Gravity(exact, None, summary)
+    return Gravity(fitted[0], (fitted[1], fitted[2]), summary)

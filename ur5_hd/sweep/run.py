@@ -104,12 +104,12 @@ def simulate_metrics(config, *, use_cache: bool = True):
     from ur5_hd.pipeline import inputs
     from ur5_hd.simulation import simulate
 
-    check_length(config)
+    check_length(config.trajectory)
     inp = inputs(config, use_cache, True)
     g = inp.gravity_used
     try:
         des = design(config, inp.trajectory, inp.J, g.tau_g, tau_g_rates=g.rates,
-                     use_cache=use_cache)
+                     transmission_maps=inp.transmission_maps, use_cache=use_cache)
     except SimulationError as exc:                     # the stability gate
         raise DesignRefused(str(exc)) from None
     results, loop = simulate(config, des, quiet=True)
