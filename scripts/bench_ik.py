@@ -11,8 +11,8 @@ solves it: the cache bypassed, the run's full arrays assembled) for each number 
 the repeats interleaved so that a changing machine load affects every length alike, and
 prints each median and their ratio to the first (the set-up must not grow with the run).
 
-    /work/venv/bin/python scripts/bench_ik.py [--repeats 7] [--set KEY=VALUE ...]
-    /work/venv/bin/python scripts/bench_ik.py --laps 2 200 [--repeats 7] [--set ...]
+    python scripts/bench_ik.py [--repeats 7] [--set KEY=VALUE ...]
+    python scripts/bench_ik.py --laps 2 200 [--repeats 7] [--set ...]
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Speed of the closed-loop simulation (targets: ratio to bare MuJoCo stepping <= 1.15 at
 both accuracies, real-time factor >= 20 with ``--set simulation.accuracy=fast``, best of the
-repeats; see the README's table of measured figures).
+repeats; see the table of measured figures in docs/accuracy.md).
 
 Prints, for the default scenario (the start ramp + 2 laps), the median over ``--repeat`` runs
 of the wall time of the closed-loop loop, its real-time factor, and the ratio to bare MuJoCo

@@ -3,7 +3,7 @@
 Every command prints errors as one line ``error: ...`` (exit status 2) instead of a
 traceback -- ur5-hd's own errors and the operating system's (``cannot write '<path>': ...``).
 This module only parses and dispatches; the handlers are :mod:`ur5_hd.commands` (one module
-per stage), loaded only for the command that runs. See ``ur5-hd --help`` and the README.
+per stage), loaded only for the command that runs. See ``ur5-hd --help`` and docs/usage.md.
 """
 
 from __future__ import annotations
@@ -89,6 +89,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--run", type=Path, required=True, help="a run folder written by simulate")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(handler="ur5_hd.commands.outputs:cli_plot")
+
+    p = sub.add_parser("report", help="interactive page of a run (RUN/report.html: plots, "
+                                      "3D replay, tables; one file, works offline)")
+    p.add_argument("run", type=Path, help="a run folder written by simulate")
+    p.add_argument("--overwrite", action="store_true", help="replace RUN/report.html")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(handler="ur5_hd.commands.outputs:cli_report")
 
     p = sub.add_parser("render", help="headless video of a run (RUN/video.mp4)")
     p.add_argument("--run", type=Path, required=True)

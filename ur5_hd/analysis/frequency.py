@@ -525,8 +525,10 @@ def plot(res: FrequencyResult, folder: Path, size=(1500, 1000), dpi: int = 100) 
     return paths
 
 
-def write(res: FrequencyResult, out: Path, overwrite: bool, config, figures: bool = True) -> Path:
-    """``out/frequency.npz``, ``out/frequency.json`` and ``out/figures/bode_joint{i}.png``,
+def write(res: FrequencyResult, out: Path, overwrite: bool, config, figures: bool = True,
+          draw=None) -> Path:
+    """``out/frequency.npz``, ``out/frequency.json``, ``out/figures/bode_joint{i}.png`` and
+    what ``draw(stage)`` adds with the figures (the command: ``frequency.html``),
     staged and renamed into place (:func:`ur5_hd.io.staged_output_dir`, kind
     ``frequency``)."""
     from ur5_hd.io import atomic_savez, atomic_write_json, staged_output_dir
@@ -541,4 +543,6 @@ def write(res: FrequencyResult, out: Path, overwrite: bool, config, figures: boo
         if figures:
             oc = config.output
             plot(res, stage / "figures", oc.figure_size_px, oc.figure_dpi)
+            if draw is not None:
+                draw(stage)                             # e.g. frequency.html, the Bode page
     return out

@@ -30,7 +30,10 @@ def cli_analyze(args) -> int:
     use_cache = not args.no_cache
     inp = inputs(sc.config, use_cache, args.quiet)
     res = analyze(sc.config, inp, use_cache=use_cache, quiet=args.quiet, time_s=args.time)
-    write(res, out, args.overwrite, sc.config, figures=not args.no_plots)
+    from ur5_hd.outputs.bode_html import write_bode_html
+
+    write(res, out, args.overwrite, sc.config, figures=not args.no_plots,
+          draw=write_bode_html)                         # frequency.html with the figures
     print(f"analyzed {len(res.summary['joints'])} joints in {time.perf_counter() - t0:.1f} s; "
           f"wrote {out}")
     return 0

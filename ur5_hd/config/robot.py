@@ -67,7 +67,7 @@ class Link:
 class Payload:
     """A rigid payload (tool and load) fixed to link 6, in the flange frame (= DH frame 6):
     mass [kg], centre of mass [m] and inertia about the centre of mass [kg m^2] (zero unless
-    given: a point mass). The UR5 is rated for 5 kg (shared/reference/ur5_cb3.md)."""
+    given: a point mass). The UR5 is rated for 5 kg ([UR5 CB3] in docs/references.md)."""
 
     mass: Annotated[NonNegative, Unit("kg")]
     com: Annotated[Vec3, Unit("m")] = (0.0, 0.0, 0.0)
@@ -81,7 +81,7 @@ class Payload:
 
 @section
 class GearSize:
-    """Datasheet of one Harmonic Drive unit size (shared/reference/harmonic_drive_hfus.md)."""
+    """Datasheet of one Harmonic Drive unit size ([HD 1019645] in docs/references.md)."""
 
     ratio: Annotated[Positive, Unit("1")]
     input_inertia: Annotated[Positive, Unit("kg m^2")]
@@ -147,7 +147,7 @@ class Friction:
 
 @section
 class JointLimits:
-    """UR5 joint limits (shared/reference/ur5_cb3.md)."""
+    """UR5 joint limits ([UR5 CB3] in docs/references.md)."""
 
     position_deg: Annotated[PositiveVec6, Unit("deg")]
     speed_deg_s: Annotated[PositiveVec6, Unit("deg/s")]

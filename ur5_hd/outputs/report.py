@@ -317,18 +317,28 @@ def draw_run(stage: Path, *, figures: bool = True, video: bool = False, quiet: b
     report.md of the complete run staged in ``stage``: the ``draw`` of
     :func:`ur5_hd.pipeline.run_folder`, called before the folder is renamed into place (an
     interrupt leaves no folder that looks complete). The drawing functions run quiet: their
-    messages would name the temporary folder."""
+    messages would name the temporary folder. report.html (:mod:`ur5_hd.outputs.html`) is
+    built in a forked process while the figures are drawn."""
     from ur5_hd.progress import say
 
-    if figures:
-        from ur5_hd.outputs.plots import plot_run
+    page = None
+    try:
+        if figures:
+            from ur5_hd.outputs.html import start_html
+            from ur5_hd.outputs.plots import plot_run
 
-        say("plot: drawing the figures", quiet)
-        plot_run(stage, quiet=True, mapper=mapper)
-    if video:
-        from ur5_hd.outputs.video import render_run
+            say("plot: drawing the figures and report.html", quiet)
+            page = start_html(stage, video)
+            plot_run(stage, quiet=True, mapper=mapper)
+        if video:
+            from ur5_hd.outputs.video import render_run
 
-        say("render: video.mp4 (output.video_* of the run's config)", quiet)
-        render_run(stage, quiet=True)
-    if figures:
-        write_report(stage)                                   # after the video: links it
+            say("render: video.mp4 (output.video_* of the run's config)", quiet)
+            render_run(stage, quiet=True)
+        if figures:
+            write_report(stage)                               # after the video: links it
+            page.finish()
+    except BaseException:
+        if page is not None:
+            page.cancel()
+        raise
