@@ -99,14 +99,20 @@ class Table:
 
 
 def read_rows(folder: Path) -> list[dict]:
-    """The rows of ``folder/results.parquet`` (empty when it does not exist)."""
+    """The rows of ``folder/results.parquet`` (empty when it does not exist). The file is
+    read whole through one open descriptor and parsed from memory, so a table that a running
+    sweep replaces meanwhile (an atomic rename) is read as one version or the other, never
+    a footer of one with the pages of another."""
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
     path = Path(folder) / PARQUET
-    if not path.is_file():
+    try:
+        data = path.read_bytes()
+    except (FileNotFoundError, IsADirectoryError, NotADirectoryError):
         return []
     try:
-        rows = pq.read_table(path).to_pylist()
+        rows = pq.read_table(pa.BufferReader(data)).to_pylist()
     except Exception as exc:  # noqa: BLE001 -- any unreadable table is reported the same way
         raise ConfigError("--resume", str(path), f"a readable results table ({exc})") from None
     for r in rows:      # parquet nulls of float columns come back as None: NaN as written
