@@ -244,7 +244,7 @@ def test_simulate_without_rendering_ignores_a_bad_mujoco_gl(tmp_path):
     args = ["simulate", "--no-plots", "--quiet", "--out", str(out)] + SHORT_IK
     r = _cli(args, tmp_path, MUJOCO_GL="bogus")
     assert r.returncode == 0, r.stderr
-    assert io.output_kind(out) == "run" and (out / "results.npz").is_file()
+    assert io.output_kind(out) == "run" and (out / "results.h5").is_file()
     (out / "stale.txt").write_text("from the first run")
     r = _cli(args + ["--overwrite"], tmp_path, MUJOCO_GL="bogus")
     assert r.returncode == 0, r.stderr

@@ -242,7 +242,7 @@ def test_interrupted_identify_keeps_the_other_experiments_files(tmp_path, monkey
 @pytest.mark.parametrize("replace", [False, True])
 def test_interrupted_simulate_leaves_no_folder_or_the_old_one(tmp_path, monkeypatch, capsys,
                                                               replace):
-    """Interrupted after results.npz and config.yaml are written (in the stage): no run
+    """Interrupted after results.h5 and config.yaml are written (in the stage): no run
     folder, or the old one untouched, and no staging folder left."""
     from ur5_hd import identification
 

@@ -14,6 +14,7 @@ from make_fake_run import write_fake_run
 from ur5_hd.config import load_robot
 from ur5_hd.outputs.plots import FIGURES, plot_run
 from ur5_hd.outputs.report import write_report
+from ur5_hd.stream import read_results
 
 
 @pytest.fixture(scope="module")
@@ -138,9 +139,9 @@ def test_real_short_run_through_the_whole_pipeline(tmp_path):
     text = write_report(out).read_text()
     m = json.loads((out / "metrics.json").read_text())
     assert m["status"] == "complete"
-    with np.load(out / "results.npz") as z:
-        e = 1e3 * np.linalg.norm(z["ee_pos"] - z["ee_pos_des"], axis=1)
-        t_end = float(z["t"][-1])
+    z = read_results(out / "results.h5")
+    e = 1e3 * np.linalg.norm(z["ee_pos"] - z["ee_pos_des"], axis=1)
+    t_end = float(z["t"][-1])
     head = text.split("## Configuration")[0]
     got = [x for x in _row(head, "position max [mm]")]
     assert float(got[0]) == pytest.approx(e.max(), rel=1e-3)

@@ -16,6 +16,7 @@ from ur5_hd.errors import OutputExistsError, SimulationError
 from ur5_hd.model import build_model
 from ur5_hd.commands.simulate import simulate_run
 from ur5_hd.pipeline import run_folder
+from ur5_hd.stream import read_results
 
 KEYS = ("t", "q", "dq", "q_des", "dq_des", "q_w", "dq_w", "q_w_des", "tau_w", "tau_ff", "tau_fb",
         "tau_spring", "ee_pos", "ee_pos_des", "ee_rot", "ee_rot_des")
@@ -76,23 +77,23 @@ def test_inverse_dynamics_meets_the_target(runs):
 
 def test_run_folder_contents(runs):
     p = runs["report"]
-    for f in ("results.npz", "metrics.json", "config.yaml", "trajectory.npz", "inertia.npz",
+    for f in ("results.h5", "metrics.json", "config.yaml", "trajectory.npz", "inertia.npz",
               "inertia.csv", "gravity.npz"):
         assert (p / f).is_file(), f
     assert not (p / "PARTIAL").exists()
-    with np.load(p / "results.npz") as z:
-        assert set(KEYS) <= set(z.files)
-        n = len(z["t"])
-        assert z["q"].shape == (n, 6) and z["ee_rot"].shape == (n, 3, 3)
-        np.testing.assert_allclose(np.diff(z["t"]), 1e-3, rtol=1e-9)
-        np.testing.assert_allclose(z["tau_ff"] + z["tau_fb"], z["tau_w"], rtol=0, atol=1e-12)
+    z = read_results(p / "results.h5")
+    assert set(KEYS) <= set(z)
+    n = len(z["t"])
+    assert z["q"].shape == (n, 6) and z["ee_rot"].shape == (n, 3, 3)
+    np.testing.assert_allclose(np.diff(z["t"]), 1e-3, rtol=1e-9)
+    np.testing.assert_allclose(z["tau_ff"] + z["tau_fb"], z["tau_w"], rtol=0, atol=1e-12)
 
 
 def test_results_are_physically_consistent(runs, robot):
     """ee_pos equals the rigid model's forward kinematics of the simulated link angles; the
     spring torque is the curve at the torsion q_w / N - q."""
-    with np.load(runs["report"] / "results.npz") as z:
-        r = {k: z[k] for k in z.files}
+    z = read_results(runs["report"] / "results.h5")
+    r = dict(z)
     rigid = build_model(robot, flexible=False)
     d = mujoco.MjData(rigid)
     site = mujoco.mj_name2id(rigid, mujoco.mjtObj.mjOBJ_SITE, "flange")
@@ -109,9 +110,9 @@ def test_results_are_physically_consistent(runs, robot):
 def test_rerun_from_config_yaml_is_bit_identical(runs, tmp_path):
     p = runs["report"]
     again = run_folder(load_scenario(p / "config.yaml"), tmp_path / "again", quiet=True)
-    with np.load(p / "results.npz") as a, np.load(again / "results.npz") as b:
-        for k in KEYS:
-            assert np.array_equal(a[k], b[k]), k
+    a, b = read_results(p / "results.h5"), read_results(again / "results.h5")
+    for k in KEYS:
+        assert np.array_equal(a[k], b[k]), k
 
 
 @pytest.fixture(scope="module")
@@ -163,8 +164,8 @@ def test_divergence_leaves_a_marked_partial_folder(tmp_path):
     assert (out / "PARTIAL").is_file()
     m = _metrics(out)
     assert m["status"] == "diverged" and "timestep" in m["error"]
-    with np.load(out / "results.npz") as z:
-        assert np.all(np.isfinite(z["q"]))
+    z = read_results(out / "results.h5")
+    assert np.all(np.isfinite(z["q"]))
 
 
 def test_cli_errors_without_traceback(capsys, tmp_path):
@@ -297,9 +298,9 @@ def test_end_to_end_short_run_writes_figures_report_and_video(tmp_path, capsys):
         assert w == 320 and (h == 240 or spec.name.startswith("table")), (spec.name, w, h)
         assert matplotlib.image.imread(png)[..., :3].std() > 0.01, spec.name
     m = _metrics(out)
-    with np.load(out / "results.npz") as z:
-        e = 1e3 * np.linalg.norm(z["ee_pos"] - z["ee_pos_des"], axis=1)
-        assert z["t"][-1] == pytest.approx(5.0)
+    z = read_results(out / "results.h5")
+    e = 1e3 * np.linalg.norm(z["ee_pos"] - z["ee_pos_des"], axis=1)
+    assert z["t"][-1] == pytest.approx(5.0)
     assert m["whole_run"]["position_error_mm"]["max"] == pytest.approx(e.max(), rel=1e-12)
     report = (out / "report.md").read_text()
     assert any(f"{e.max():{f}}" in report for f in (".4g", ".3g", ".4f")), report[:2000]

@@ -48,7 +48,7 @@ LAYERS: tuple[tuple[tuple[str, ...], ...], ...] = (
     (("ur5_hd.model", "ur5_hd.pose_ik"),),
     (("ur5_hd.arm", "ur5_hd.modal", "ur5_hd.ik"),),
     (("ur5_hd.identification",), ("ur5_hd.control",)),
-    (("ur5_hd.simulation", "ur5_hd.engine"),),
+    (("ur5_hd.simulation", "ur5_hd.engine", "ur5_hd.stream", "ur5_hd.checkpoint"),),
     (("ur5_hd.analysis",),),
     (("ur5_hd.outputs.text",),),
     (("ur5_hd.pipeline",),),

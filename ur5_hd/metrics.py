@@ -33,10 +33,6 @@ from ur5_hd.config import RobotConfig, ScenarioConfig
 from ur5_hd.rotations import rotation_angles
 
 
-def _stats(x: np.ndarray, axis=0) -> dict:
-    return {"max": np.abs(x).max(axis=axis).tolist(), "rms": np.sqrt((x**2).mean(axis=axis)).tolist()}
-
-
 def joint_error(results: dict, mask: np.ndarray) -> np.ndarray:
     """Joint errors ``q - q_des`` [rad] (m, 6) of the samples selected by boolean ``mask``."""
     return results["q"][mask] - results["q_des"][mask]
@@ -48,25 +44,64 @@ def position_error_mm(results: dict, mask: np.ndarray) -> np.ndarray:
     return 1e3 * np.linalg.norm(results["ee_pos"][mask] - results["ee_pos_des"][mask], axis=1)
 
 
-def tracking(results: dict, mask: np.ndarray) -> dict:
-    """Errors of the samples selected by boolean ``mask`` (joint [rad], position [mm],
-    orientation [mrad])."""
+def tracking_sums(results: dict, mask: np.ndarray) -> dict:
+    """What :func:`tracking` reduces, in a form that adds over consecutive pieces of a run
+    (:func:`merge_sums`): per error the maximum of its magnitude, the sum of its squares and
+    the sample count."""
     e = joint_error(results, mask)
     pos = position_error_mm(results, mask)
     ang = 1e3 * rotation_angles(results["ee_rot"][mask], results["ee_rot_des"][mask])
-    return {
-        "joint_error_rad": _stats(e),
-        "position_error_mm": {"max": float(pos.max()), "rms": float(np.sqrt((pos**2).mean()))},
-        "orientation_error_mrad": {"max": float(ang.max()), "rms": float(np.sqrt((ang**2).mean()))},
-    }
+    return {"n": int(len(pos)),
+            **{name: (np.abs(x).max(axis=0), (x**2).sum(axis=0)) if len(x) else None
+               for name, x in (("joint_error_rad", e), ("position_error_mm", pos),
+                               ("orientation_error_mrad", ang))}}
+
+
+def merge_sums(a: dict | None, b: dict) -> dict:
+    """The :func:`tracking_sums` of two pieces of a run together (``a`` None: ``b``)."""
+    if a is None or not a["n"]:
+        return b
+    if not b["n"]:
+        return a
+    return {"n": a["n"] + b["n"],
+            **{k: (np.maximum(a[k][0], b[k][0]), a[k][1] + b[k][1]) for k in a if k != "n"}}
+
+
+def tracking_from(sums: dict) -> dict:
+    """The :func:`tracking` figures of :func:`tracking_sums` (max and RMS)."""
+    n = sums["n"]
+
+    def stats(name):
+        peak, sq = sums[name]
+        return {"max": peak.tolist(), "rms": np.sqrt(sq / n).tolist()}
+    return {name: stats(name) for name in
+            ("joint_error_rad", "position_error_mm", "orientation_error_mrad")}
+
+
+def tracking(results: dict, mask: np.ndarray) -> dict:
+    """Errors of the samples selected by boolean ``mask`` (joint [rad], position [mm],
+    orientation [mrad])."""
+    return tracking_from(tracking_sums(results, mask))
+
+
+#: the results arrays whose per-joint peaks :func:`limits` checks
+PEAK_KEYS = ("tau_spring", "dq_w", "dq", "tau_w")
+
+
+def peaks(results: dict) -> dict:
+    """Per joint the peak magnitude of each :data:`PEAK_KEYS` array (the peaks of pieces of
+    a run combine with ``np.maximum``)."""
+    return {k: np.abs(results[k]).max(axis=0) for k in PEAK_KEYS}
 
 
 def limits(results: dict, robot: RobotConfig) -> tuple[dict, list[str]]:
     """Peak torques and speeds against the gears' and the arm's limits, and warnings."""
-    T = np.abs(results["tau_spring"]).max(axis=0)
-    w = np.abs(results["dq_w"]).max(axis=0)
-    v = np.abs(results["dq"]).max(axis=0)
-    tau_w = np.abs(results["tau_w"]).max(axis=0)
+    return limits_from(peaks(results), robot)
+
+
+def limits_from(peak: dict, robot: RobotConfig) -> tuple[dict, list[str]]:
+    """:func:`limits` of the :func:`peaks` ``peak``."""
+    T, w, v, tau_w = (peak[k] for k in PEAK_KEYS)
     TR = robot.gear_array("repeated_peak_torque")
     TM = robot.gear_array("momentary_peak_torque")
     w_max = robot.gear_array("max_input_speed")
@@ -110,17 +145,28 @@ def compute(results: dict, robot: RobotConfig,
     :func:`steady_state_window`) or it holds no sample. With the lap's duration ``lap_s``
     [s], the :func:`growth` report too (its warnings join ``warnings``)."""
     t = results["t"]
-    out = {"whole_run": tracking(results, np.ones_like(t, dtype=bool)), "steady_state": None}
+    steady = None
     if steady_window is not None:
-        start, end = steady_window
-        steady = _between(t, start, end)
-        if steady.any():
-            out["steady_state"] = tracking(results, steady)
-    table, warnings = limits(results, robot)
+        mask = _between(t, *steady_window)
+        if mask.any():
+            steady = tracking_sums(results, mask)
+    return report(tracking_sums(results, np.ones_like(t, dtype=bool)), steady,
+                  peaks(results), robot,
+                  None if lap_s is None else growth(results, steady_window, lap_s))
+
+
+def report(whole: dict, steady: dict | None, peak: dict, robot: RobotConfig,
+           grown: tuple[dict, list[str]] | None = None) -> dict:
+    """:func:`compute`'s figures from the :func:`tracking_sums` of the whole run and of the
+    steady state (None: none), the :func:`peaks` and the :func:`growth` report (None:
+    none)."""
+    out = {"whole_run": tracking_from(whole),
+           "steady_state": None if steady is None else tracking_from(steady)}
+    table, warnings = limits_from(peak, robot)
     out["limits"] = table
-    if lap_s is not None:
-        out["growth"], grown = growth(results, steady_window, lap_s)
-        warnings = warnings + grown
+    if grown is not None:
+        out["growth"] = grown[0]
+        warnings = warnings + grown[1]
     out["warnings"] = warnings
     return out
 
@@ -154,20 +200,54 @@ def window_maxima(results: dict, mask: np.ndarray) -> dict:
             "position_error_max_mm": float(position_error_mm(results, mask).max())}
 
 
+def growth_windows(t_end: float, lap_s: float) -> tuple[float, list[tuple[float, float]]]:
+    """The growth windows' length W [s] and their (start, end) [s] for a run whose last
+    sample is at ``t_end`` [s] (module docstring)."""
+    W = max(GROWTH_WINDOW_S, lap_s)
+    n_win = max(1, int(np.ceil((t_end - 1e-9) / W)))
+    return W, [(i * W, min((i + 1) * W, t_end)) for i in range(n_win)]
+
+
+def window_mask(t: np.ndarray, a: float, b: float, last: bool) -> np.ndarray:
+    """The samples of growth window [a, b) (the last window: [a, b])."""
+    return (t >= a - 1e-12) & ((t < b - 1e-12) if not last else (t <= b + 1e-12))
+
+
+def merge_maxima(a: dict | None, b: dict) -> dict:
+    """The :func:`window_maxima` of two pieces of a window together (``a`` None: ``b``)."""
+    if a is None:
+        return b
+    return {k: (np.maximum(a[k], b[k]).tolist() if isinstance(a[k], list)
+                else max(a[k], b[k])) for k in a}
+
+
 def growth(results: dict, steady_window: tuple[float, float] | None,
            lap_s: float) -> tuple[dict, list[str]]:
     """The growth report (module docstring) of a run whose laps last ``lap_s`` [s], and a
     warning per grown quantity."""
     t = results["t"]
-    W = max(GROWTH_WINDOW_S, lap_s)
-    t_end = float(t[-1])
-    n_win = max(1, int(np.ceil((t_end - 1e-9) / W)))
+    W, spans = growth_windows(float(t[-1]), lap_s)
     windows = []
-    for i in range(n_win):
-        a, b = i * W, min((i + 1) * W, t_end)
-        mask = (t >= a - 1e-12) & ((t < b - 1e-12) if i < n_win - 1 else (t <= b + 1e-12))
+    for i, (a, b) in enumerate(spans):
+        mask = window_mask(t, a, b, i == len(spans) - 1)
         if mask.any():
             windows.append({"start": a, "end": b, **window_maxima(results, mask)})
+    steady = first = last = None
+    if steady_window is not None:
+        start, end = steady_window
+        steady = window_maxima(results, _between(t, start, end))
+        if end - start >= 2 * W - 1e-9:
+            first = window_maxima(results, _between(t, start, start + W))
+            last = window_maxima(results, _between(t, end - W, end))
+    return growth_report(W, windows, steady_window, steady, first, last)
+
+
+def growth_report(W: float, windows: list, steady_window: tuple[float, float] | None,
+                  steady: dict | None, first: dict | None,
+                  last: dict | None) -> tuple[dict, list[str]]:
+    """The growth report and its warnings from the :func:`window_maxima` of the windows
+    (``windows``: dicts with ``start``/``end``), of the steady state (``steady``) and of its
+    first and last W seconds (``first``/``last``: None when it is shorter than 2 W)."""
     out = {"window_s": W, "criterion": (
         f"a quantity has grown when its maximum over the last {W:g} s of the run exceeds "
         f"{GROWTH_RATIO:g} x its maximum over the first {W:g} s of the steady state and the "
@@ -180,14 +260,11 @@ def growth(results: dict, steady_window: tuple[float, float] | None,
         out["note"] = "no growth check: the run has no steady-state window"
         return out, []
     start, end = steady_window
-    out["steady_state"] = {"start": start, "end": end,
-                           **window_maxima(results, _between(t, start, end))}
-    if end - start < 2 * W - 1e-9:
+    out["steady_state"] = {"start": start, "end": end, **steady}
+    if first is None or last is None:
         out["note"] = (f"no growth check: the steady state ({end - start:g} s) is shorter than "
                        f"two windows of {W:g} s")
         return out, []
-    first = window_maxima(results, _between(t, start, start + W))
-    last = window_maxima(results, _between(t, end - W, end))
     check = {"first": {"start": start, "end": start + W, **first},
              "last": {"start": end - W, "end": end, **last}, "ratio": {}, "grown": []}
     warnings = []

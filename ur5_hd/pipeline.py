@@ -11,7 +11,8 @@ Library functions here are plain calls: whoever owns worker processes (the comma
 :mod:`ur5_hd.commands.parallel`) hands :func:`inputs` a ``start`` to run the gears'
 experiments in the background.
 
-Run folder DIR: ``results.npz`` (control-rate time series), ``metrics.json``,
+Run folder DIR: ``results.h5`` (control-rate time series, streamed to disk as the loop
+runs: :mod:`ur5_hd.stream`), ``metrics.json``,
 ``config.yaml`` (the fully resolved scenario: rerunning it reproduces the run bit for bit),
 copies of ``trajectory.npz``, ``inertia.npz``, ``inertia.csv``, ``gravity.npz``, the gears'
 ``stiffness.npz`` and ``transmission.npz``, and unless
@@ -37,12 +38,13 @@ from ur5_hd import metrics as metrics_mod
 from ur5_hd.config import Scenario, ScenarioConfig
 from ur5_hd.control.design import check_length, controller_inertias, design, design_summary
 from ur5_hd.errors import SimulationError
-from ur5_hd.io import (atomic_savez, atomic_write_json, atomic_write_text, check_output_dir,
+from ur5_hd.io import (atomic_write_json, atomic_write_text, check_output_dir,
                        staged_output_dir, timestamped)
 from ur5_hd.outputs.text import format_design, format_metrics
 from ur5_hd.identification.gravity import Gravity, controller_gravity
 from ur5_hd.progress import say
-from ur5_hd.simulation import loop_metrics, simulate
+from ur5_hd.simulation import loop_metrics
+from ur5_hd.stream import simulate_streamed
 
 
 class Inputs(NamedTuple):
@@ -174,14 +176,26 @@ def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False
                  transmission_maps=inp.transmission_maps, use_cache=use_cache)
     if not quiet:
         print(format_design(des, inp.J_identified))
-    results, loop = simulate(config, des, quiet=quiet)
+    with staged_output_dir(out, "run", overwrite) as stage:
+        loop = simulate_streamed(config, des, stage / "results.h5", quiet=quiet)
+        m = run_metrics(config, des, inp, loop)
+        partial = loop.failure is not None
+        if partial:
+            for w in m["warnings"]:
+                say("warning: " + w)
+        else:
+            print(format_metrics(m))
+        write_run(stage, sc, m, inp, partial=partial, finish=None if partial else draw)
+    if partial:
+        raise SimulationError(m["error"] + f"; partial result in '{out}' (marked PARTIAL)")
+    return out
+
+
+def run_metrics(config: ScenarioConfig, des, inp: Inputs, loop) -> dict:
+    """metrics.json of a streamed loop (:func:`ur5_hd.stream.simulate_streamed`)."""
     sim_time = loop.n * config.control_period
-    t_end = float(results["t"][-1]) if loop.n else 0.0
-    window, why = metrics_mod.steady_state_window(config, t_end)
-    m = (metrics_mod.compute(results, config.robot,
-                             None if why else (window["start"], window["end"]),
-                             lap_s=metrics_mod.lap_duration(config))
-         if loop.n >= 2 else {})
+    m, window, why = loop.accumulator.metrics(config)
+    g = inp.gravity_used
     m = {"status": "complete" if loop.failure is None else "diverged",
          "scenario": config.name,
          "feedforward": config.control.feedforward, "torsion": config.control.torsion_mode,
@@ -196,46 +210,38 @@ def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False
          "engine": engine.record(),
          "controller": design_summary(des, inp.J_identified),
          "gravity": g.summary,
+         "results": {"file": "results.h5", "rows": loop.rows,
+                     "every_periods": config.output.results_every},
          **loop_metrics(config, loop)}
     m["warnings"] = (inp.notes + list(des.gate.warnings)
                      + ([why] if why else []) + m.get("warnings", []))
-    partial = loop.failure is not None
-    if partial:
+    if loop.failure is not None:
         t, j, reason = loop.failure
         m["error"] = (f"the simulation diverged at t = {t:.4f} s, joint {j}: {reason}. Hint: a "
                       f"smaller robot.physics.timestep ({config.robot.physics.timestep:g} s now) or "
                       "smaller gains (control.lqr_q / control.lqr_r); check the coupled-plant pole "
                       "magnitude printed above")
-        for w in m["warnings"]:
-            say("warning: " + w)
-    else:
-        print(format_metrics(m))
-    write_run(out, overwrite, sc, results, m, inp, partial=partial,
-              finish=None if partial else draw)
-    if partial:
-        raise SimulationError(m["error"] + f"; partial result in '{out}' (marked PARTIAL)")
-    return out
+    return m
 
 
-def write_run(out: Path, overwrite: bool, sc: Scenario, results: dict, metrics: dict,
-              inp: Inputs, partial: bool, finish=None) -> None:
-    """Write the run folder inside :func:`~ur5_hd.io.staged_output_dir` and let
-    ``finish(stage)`` add the figures/report/video there before it is renamed into place."""
+def write_run(stage: Path, sc: Scenario, metrics: dict, inp: Inputs, partial: bool,
+              finish=None) -> None:
+    """Write the run folder's files besides results.h5 into the stage of
+    :func:`~ur5_hd.io.staged_output_dir` and let ``finish(stage)`` add the
+    figures/report/video there before it is renamed into place."""
     from ur5_hd import identification as ident
     from ur5_hd import ik
     from ur5_hd.identification import stiffness, transmission
 
-    with staged_output_dir(out, "run", overwrite) as stage:
-        atomic_savez(stage / "results.npz", **results)
-        atomic_write_text(stage / "config.yaml", yaml.safe_dump(sc.resolved, sort_keys=False))
-        ik.write_trajectory(stage / "trajectory.npz", inp.trajectory)
-        ident.write_inertia(stage, inp.inertia)
-        ident.write_gravity(stage, inp.gravity)
-        stiffness.write_stiffness(stage, inp.gears[0])
-        transmission.write_transmission(stage, inp.gears[1])
-        if partial:
-            atomic_write_text(stage / "PARTIAL", "This run diverged; the files hold the samples "
-                              "before the divergence only. See metrics.json 'error'.\n")
-        atomic_write_json(stage / "metrics.json", metrics)
-        if finish is not None:
-            finish(stage)
+    atomic_write_text(stage / "config.yaml", yaml.safe_dump(sc.resolved, sort_keys=False))
+    ik.write_trajectory(stage / "trajectory.npz", inp.trajectory)
+    ident.write_inertia(stage, inp.inertia)
+    ident.write_gravity(stage, inp.gravity)
+    stiffness.write_stiffness(stage, inp.gears[0])
+    transmission.write_transmission(stage, inp.gears[1])
+    if partial:
+        atomic_write_text(stage / "PARTIAL", "This run diverged; the files hold the samples "
+                          "before the divergence only. See metrics.json 'error'.\n")
+    atomic_write_json(stage / "metrics.json", metrics)
+    if finish is not None:
+        finish(stage)

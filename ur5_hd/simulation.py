@@ -82,8 +82,11 @@ def velocity_lead(physics) -> float:
 
 def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: float,
                 progress: Progress | None = None, n: int | None = None,
-                lead: float = 0.0) -> LoopResult:
-    """Run the controller on ``arm`` for ``n`` periods (default: the whole reference).
+                lead: float = 0.0, k0: int = 0) -> LoopResult:
+    """Run the controller on ``arm`` for periods ``k0 .. n - 1`` (default: the whole
+    reference); rows i of the result are period ``k0 + i``. ``k0 > 0`` continues a loop
+    from the arm's and the controller's state (one piece of a run,
+    :mod:`ur5_hd.stream`): the controller is reset only at ``k0 = 0``.
 
     Each period k: read z = [qpos, qvel + lead qacc] (the encoders; ``lead`` [s] of
     :func:`velocity_lead`, from the second period on: the first reads the initial state
@@ -93,10 +96,10 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
     m, d = arm.model, arm.data
     nq = m.nq
     n = len(controller.ff.t) if n is None else n
-    Z = np.empty((n, nq + m.nv))
-    U = np.empty((n, N_JOINTS))
+    Z = np.empty((n - k0, nq + m.nv))
+    U = np.empty((n - k0, N_JOINTS))
     digital = getattr(controller, "digital", False)   # encoders + estimator + delay
-    if digital:
+    if digital and k0 == 0:
         controller.reset()
     offset, Kc = (None, None) if digital else (controller.offset, controller.Kc)
     act = arm.actuator
@@ -124,20 +127,22 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
             return None
         return _failure(k, controller.ff.t[k], e, u, warn, divergence_error)
 
-    lib = None if digital or m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4 \
+    # the compiled callback reads the lead from its own second period on: with a lead it
+    # runs a loop from period 0 only
+    lib = None if digital or (k0 and lead) or m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4 \
         else native.library()
     if lib is not None:
         return _closed_loop_native(arm, lib, controller, nsub, divergence_error, progress, n,
-                                   every, Z, U, ctrl_slice, lead, check, warn)
+                                   every, Z, U, ctrl_slice, lead, check, warn, k0)
     t0 = time.perf_counter()
     with arm.stepping():
-        for k in range(n):
-            z = Z[k]
+        for k in range(k0, n):
+            z = Z[k - k0]
             z[:nq] = qpos
             z[nq:] = qvel
             if lead and k:
                 z[nq:] += np.multiply(qacc, lead, out=ahead)
-            u = U[k]
+            u = U[k - k0]
             if digital:                     # encoders, estimator, delay, torque limits
                 u[:] = controller.torque(k, z)
             else:
@@ -151,7 +156,7 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
             if progress is not None and k % every == 0:
                 progress.update(k)
     wall = time.perf_counter() - t0
-    done = n if failure is None else failure[3]
+    done = n - k0 if failure is None else max(failure[3] - k0, 0)
     sat = controller.saturated.copy() if digital else None
     return LoopResult(Z[:done], U[:done], done, wall, failure and failure[:3], sat)
 
@@ -159,7 +164,7 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
 def _closed_loop_native(arm: Arm, lib, controller: Controller, nsub: int,
                         divergence_error: float, progress: Progress | None, n: int, every: int,
                         Z: np.ndarray, U: np.ndarray, ctrl_slice, lead: float, check,
-                        warn) -> LoopResult:
+                        warn, k0: int = 0) -> LoopResult:
     """:func:`closed_loop` with the compiled control callback (:mod:`ur5_hd.native`): the
     same feedback, evaluated in C at each period's first physics step, and the physics
     advanced ten periods per ``mj_step`` call; between calls the loop's ``check`` looks at
@@ -167,7 +172,8 @@ def _closed_loop_native(arm: Arm, lib, controller: Controller, nsub: int,
     stepped). Not for RK4, whose four stages each call the controller."""
     m, d = arm.model, arm.data
     nq = m.nq
-    offset, Kc = controller.offset, controller.Kc
+    offset, Kc = controller.offset[k0:n], controller.Kc
+    n -= k0                 # below, k counts the periods from k0
     act = np.arange(m.nu)[ctrl_slice] if isinstance(ctrl_slice, slice) else np.asarray(ctrl_slice)
     failure = None
     period = nsub * m.opt.timestep
@@ -189,14 +195,14 @@ def _closed_loop_native(arm: Arm, lib, controller: Controller, nsub: int,
                     if lead and k:
                         z[nq:] += lead * d.qacc
                     u = offset[k] - Kc @ z
-                    failure = check(k, z, u)
+                    failure = check(k0 + k, z, u)
                     if failure is not None:
                         Z[k], U[k] = z, u
                         break
                     chunk = min(10, n - k)
                     mujoco.mj_step(m, d, nsub * chunk)
                     if progress is not None and (k // every) != ((k + chunk) // every):
-                        progress.update(k + chunk)
+                        progress.update(k0 + k + chunk)
                     k += chunk
         finally:
             mujoco.set_mjcb_control(previous)
@@ -207,13 +213,13 @@ def _closed_loop_native(arm: Arm, lib, controller: Controller, nsub: int,
     if failure is None and done_c != n:
         if any(w.number for w in warn):   # MuJoCo reset the data in the last periods
             mq, sq, q_des = arm.motor_qpos, arm.spring_qpos, controller.ff.q_des
-            e = np.abs(d.qpos[mq] - d.qpos[sq] - q_des[done_c - 1 if done_c else 0])
-            failure = _failure(max(done_c, 10), controller.ff.t[max(done_c - 1, 0)], e,
-                               U[max(done_c - 1, 0)], warn, divergence_error)
+            e = np.abs(d.qpos[mq] - d.qpos[sq] - q_des[k0 + (done_c - 1 if done_c else 0)])
+            failure = _failure(k0 + max(done_c, 10), controller.ff.t[k0 + max(done_c - 1, 0)],
+                               e, U[max(done_c - 1, 0)], warn, divergence_error)
         else:
             raise SimulationError(f"the compiled controller commanded {done_c} of {n} periods "
                                   "(the physics time did not advance by the control period)")
-    done = n if failure is None else failure[3]
+    done = n if failure is None else max(failure[3] - k0, 0)
     return LoopResult(Z[:done], U[:done], done, wall, failure and failure[:3], None)
 
 

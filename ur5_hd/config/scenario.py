@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Annotated, Literal, Union
 
 import numpy as np
+from pydantic import Field
 
 from ur5_hd.config.overrides import apply_overrides, error_source
 from ur5_hd.config.quantities import (NonNegative, NonNegativeVec4, Positive, PositiveVec6, Unit,
@@ -396,7 +397,9 @@ class OutputConfig:
     matplotlib figure size in inches. The video plays at ``video_speed`` times real time
     (1 = real time: frame k shows the run at t = t0 + k video_speed / video_fps [s]).
     ``trace_sample`` is the time step [s] of the polylines drawn in the video (the desired
-    path and the flange's actual trace)."""
+    path and the flange's actual trace). ``results_every``: results.h5 stores every n-th
+    control period (1: all; the controller and the metrics see every period), for long
+    runs."""
 
     figures: bool = True
     figure_size_px: tuple[int, int] = (1500, 1000)
@@ -409,6 +412,7 @@ class OutputConfig:
     video_preset: Literal["ultrafast", "superfast", "veryfast", "faster", "fast", "medium",
                           "slow"] = "veryfast"
     trace_sample: Annotated[Positive, Unit("s")] = 0.01
+    results_every: Annotated[int, Field(ge=1)] = 1
 
     def __post_init__(self):
         for name in ("figure_size_px", "video_size_px"):

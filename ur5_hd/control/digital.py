@@ -139,15 +139,16 @@ class DigitalController:
         """(6,) periods each joint's command exceeded its torque limit (so far)."""
         return (np.abs(self.commanded) > self.tau_max).sum(axis=0)
 
-    def posterior(self, n: int) -> np.ndarray:
-        """(n, 6, 4) the estimated errors x - x_des of [q_w, dq_w, q, dq] the gain used in
-        the first n periods (exact: the true errors)."""
-        y = self.W[:n, self.nxi:] - self.y_des[:n]
+    def posterior(self, n: int, start: int = 0) -> np.ndarray:
+        """(n - start, 6, 4) the estimated errors x - x_des of [q_w, dq_w, q, dq] the gain
+        used in periods ``start .. n - 1`` (exact: the true errors)."""
+        y = self.W[start:n, self.nxi:] - self.y_des[start:n]
+        m = n - start
         if self.exact:
-            return y.reshape(n, 6, 4)
-        out = np.zeros((n, 6, 4))
+            return y.reshape(m, 6, 4)
+        out = np.zeros((m, 6, 4))
         for i, e in enumerate(self.estimators):
-            prior = self.W[:n, self._offsets[i]:self._offsets[i] + e.n]
+            prior = self.W[start:n, self._offsets[i]:self._offsets[i] + e.n]
             yi = y[:, [i, 6 + i]] if not e.rigid else y[:, [i]]
             post = prior @ (np.eye(e.n) - e.M @ e.C).T + yi @ e.M.T
             out[:, i] = post @ e.expand.T

@@ -18,7 +18,7 @@ import numpy as np
 from ur5_hd.config import N_JOINTS
 from ur5_hd.io import atomic_write_text
 from ur5_hd.outputs.plots import FIGURES, JOINT_NAMES, inertia_table
-from ur5_hd.outputs.run import RunData, find_window, load_run
+from ur5_hd.outputs.run import RunData, find_window, load_run, results_path
 
 HEAD = "| | " + " | ".join(f"J{i + 1} {n}" for i, n in enumerate(JOINT_NAMES)) + " |"
 RULE = "|---|" + "---:|" * N_JOINTS
@@ -223,7 +223,7 @@ def metrics_section(run: RunData) -> list[str]:
 
 
 def limits_section(run: RunData) -> list[str]:
-    """Peaks of results.npz against the gear (TR, TM, max input speed) and UR5 limits."""
+    """Peaks of the stored results against the gear (TR, TM, max input speed) and UR5 limits."""
     r, robot = run.results, run.robot
     tau = np.abs(r["tau_spring"]).max(0)
     TR = robot.gear_array("repeated_peak_torque")
@@ -232,6 +232,7 @@ def limits_section(run: RunData) -> list[str]:
     dqw = np.abs(r["dq_w"]).max(0)
     vin = robot.gear_array("max_input_speed")
     lim_tau, lim_dq = np.array(robot.limits.torque), robot.limits.speed
+    name = results_path(run.path).name
 
     def row(name, vals, limit=None):
         cells = []
@@ -241,7 +242,7 @@ def limits_section(run: RunData) -> list[str]:
         return f"| {name} | " + " | ".join(cells) + " |"
 
     lines = ["## Peaks against the limits", "",
-             "Computed from [results.npz](results.npz); ⚠ marks a peak above its limit.", "",
+             f"Computed from [{name}]({name}); ⚠ marks a peak above its limit.", "",
              HEAD, RULE,
              row("peak flexspline torque [Nm]", tau),
              row("... / TR repeated peak", tau / TR, np.ones(N_JOINTS)),
@@ -295,7 +296,7 @@ def figures_section(run: RunData) -> list[str]:
 def render_report(run: RunData) -> str:
     """The Markdown text of the report."""
     lines = [f"# ur5-hd run `{run.path.name}`", "", *summary_section(run)]
-    files = ["results.npz", "metrics.json", "config.yaml", "trajectory.npz", "gravity.npz",
+    files = ["results.h5", "results.npz", "metrics.json", "config.yaml", "trajectory.npz", "gravity.npz",
              "inertia.npz", "inertia.csv", "video.mp4"]
     present = [f"[{f}]({f})" for f in files if (run.path / f).is_file()]
     lines += ["Files: " + ", ".join(present) + ".", ""]

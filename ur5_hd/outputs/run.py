@@ -1,6 +1,8 @@
 """A run folder written by ``ur5-hd simulate``, loaded and checked.
 
-Layout (see the README): ``results.npz`` (time series sampled at the control period),
+Layout (see the README): ``results.h5`` (time series sampled at the control period, or
+every ``output.results_every``-th period; :func:`ur5_hd.stream.read_results`; a folder
+from before results were streamed has ``results.npz`` with the same arrays),
 ``metrics.json``, ``config.yaml`` (the fully resolved scenario), and copies of
 ``trajectory.npz``, ``inertia.npz`` + ``inertia.csv`` and ``gravity.npz``. A folder that
 misses a file or a key is refused with :class:`RunFolderError` naming what is wrong; so is
@@ -59,8 +61,13 @@ class RunData(NamedTuple):
 
 def _npz(path: Path, keys, shapes: dict | None = None) -> dict[str, np.ndarray]:
     try:
-        with np.load(path) as z:
-            data = {k: z[k] for k in z.files}
+        if path.suffix == ".h5":
+            from ur5_hd.stream import read_results
+
+            data = read_results(path)
+        else:
+            with np.load(path) as z:
+                data = {k: z[k] for k in z.files}
     except (OSError, ValueError) as exc:
         raise RunFolderError(f"cannot read {path}: {exc}") from None
     missing = [k for k in keys if k not in data]
@@ -102,6 +109,15 @@ def _check_marked(path: Path, metrics: dict, partial_ok: bool = False) -> str | 
                          "draws what there is)")
 
 
+def results_path(run_dir: Path) -> Path:
+    """The run's time series: ``results.h5`` (:mod:`ur5_hd.stream`), or the
+    ``results.npz`` of a folder that has no results.h5 (written before results were
+    streamed)."""
+    h5 = Path(run_dir) / "results.h5"
+    npz = Path(run_dir) / "results.npz"
+    return npz if npz.is_file() and not h5.is_file() else h5
+
+
 def load_run(run_dir: str | Path, need: tuple[str, ...] = (), *,
              partial_ok: bool = False) -> RunData:
     """Load ``run_dir``; ``need`` lists the optional files that must be present
@@ -111,7 +127,8 @@ def load_run(run_dir: str | Path, need: tuple[str, ...] = (), *,
     if not path.is_dir():
         raise RunFolderError(f"run folder '{path}' does not exist (write one with "
                              "`ur5-hd simulate --out DIR`)")
-    for name in ("metrics.json", "results.npz", "config.yaml", *need):
+    results_file = results_path(path)
+    for name in ("metrics.json", results_file.name, "config.yaml", *need):
         if not (path / name).is_file():
             raise RunFolderError(f"run folder '{path}' has no {name}: it is incomplete "
                                  "(rerun `ur5-hd simulate`)")
@@ -122,7 +139,7 @@ def load_run(run_dir: str | Path, need: tuple[str, ...] = (), *,
     if not isinstance(metrics, dict):
         raise RunFolderError(f"{path / 'metrics.json'} is not a JSON object")
     partial = _check_marked(path, metrics, partial_ok)
-    results = _npz(path / "results.npz", RESULT_SHAPES, RESULT_SHAPES)
+    results = _npz(results_file, RESULT_SHAPES, RESULT_SHAPES)
     robot, output = _config(path / "config.yaml")
     opt = {}
     for name, keys, shapes in (("trajectory.npz", TRAJECTORY_SHAPES, TRAJECTORY_SHAPES),

@@ -1,0 +1,118 @@
+"""A run streamed to results.h5 (:mod:`ur5_hd.stream`): the stored rows are the in-memory
+loop's, the accumulated metrics are :func:`ur5_hd.metrics.compute`'s on the whole arrays,
+decimation keeps every n-th period, and the run folder readers read it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ur5_hd import metrics as mm
+from ur5_hd import stream
+from ur5_hd.config import load_scenario
+from ur5_hd.control.design import design
+from ur5_hd.pipeline import inputs
+from ur5_hd.simulation import simulate
+
+
+def _close(a, b, path=""):
+    """Nested metrics dicts equal, numbers to 1e-12 relative."""
+    if isinstance(a, dict):
+        assert set(a) == set(b), path
+        for k in a:
+            _close(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b)):
+            _close(x, y, f"{path}[{i}]")
+    elif isinstance(a, float):
+        assert b == pytest.approx(a, rel=1e-12, abs=1e-300), path
+    else:
+        assert a == b, path
+
+
+@pytest.fixture(scope="module")
+def short(tmp_path_factory):
+    """The default scenario's design, its in-memory run and the same run streamed in
+    pieces of an odd length (the loop resumed mid-lap, the first piece compiled)."""
+    config = load_scenario().config
+    inp = inputs(config)
+    g = inp.gravity_used
+    des = design(config, inp.trajectory, inp.J, g.tau_g, tau_g_rates=g.rates,
+                 transmission_maps=inp.transmission_maps)
+    results, loop = simulate(config, des)
+    path = tmp_path_factory.mktemp("stream") / "results.h5"
+    streamed = stream.simulate_streamed(config, des, path, chunk=777)
+    return config, des, results, loop, path, streamed
+
+
+def test_streamed_rows_are_the_in_memory_runs(short):
+    config, des, results, loop, path, streamed = short
+    got = stream.read_results(path)
+    assert streamed.n == loop.n == len(got["t"]) == streamed.rows
+    assert set(got) == set(results)
+    for k, a in results.items():         # the same loop, piece by piece: bit for bit
+        np.testing.assert_array_equal(got[k], a, err_msg=k)
+
+
+def test_accumulated_metrics_equal_compute_on_the_whole_arrays(short):
+    config, des, results, loop, path, streamed = short
+    got = stream.read_results(path)
+    m, window, why = streamed.accumulator.metrics(config)
+    t_end = float(got["t"][-1])
+    w2, why2 = mm.steady_state_window(config, t_end)
+    assert (window, why) == (w2, why2)
+    ref = mm.compute(got, config.robot, None if why2 else (w2["start"], w2["end"]),
+                     lap_s=mm.lap_duration(config))
+    _close(ref, m)
+    # and the in-memory run's figures (today's path) to 1e-12
+    _close(mm.compute(results, config.robot, None if why2 else (w2["start"], w2["end"]),
+                      lap_s=mm.lap_duration(config)), m)
+
+
+def test_results_every_keeps_every_nth_period(short, tmp_path):
+    config, des, results, loop, path, streamed = short
+    every = 7
+    cfg = load_scenario(None, [f"output.results_every={every}"]).config
+    s = stream.simulate_streamed(cfg, des, tmp_path / "r.h5", chunk=500)
+    got = stream.read_results(tmp_path / "r.h5")
+    full = stream.read_results(path)
+    assert s.rows == len(range(0, loop.n, every))
+    for k in full:
+        np.testing.assert_array_equal(got[k], full[k][::every], err_msg=k)
+    # the metrics still see every period
+    _close(streamed.accumulator.metrics(config)[0], s.accumulator.metrics(cfg)[0])
+
+
+def _fake(n, period, rng):
+    """Results rows of a run of ``n`` periods with a response that grows."""
+    t = np.arange(n) * period
+    grow = (1 + t / 5.0)[:, None]
+    rot = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+    rot[:, 0, 1] = 1e-3 * rng.standard_normal(n)
+    return {"t": t, "q": 1e-3 * grow * rng.standard_normal((n, 6)), "q_des": np.zeros((n, 6)),
+            "dq": rng.standard_normal((n, 6)), "dq_w": grow * rng.standard_normal((n, 6)),
+            "tau_w": rng.standard_normal((n, 6)), "tau_spring": rng.standard_normal((n, 6)),
+            "ee_pos": 1e-3 * grow * rng.standard_normal((n, 3)), "ee_pos_des": np.zeros((n, 3)),
+            "ee_rot": rot, "ee_rot_des": np.broadcast_to(np.eye(3), (n, 3, 3)).copy()}
+
+
+@pytest.mark.parametrize("laps, chunk", [(14, 3000), (14, 10_000), (20, 4321)])
+def test_growth_windows_accumulate_to_the_whole_arrays(laps, chunk):
+    """Long enough for the growth check (steady state >= two windows); windows that end on
+    a piece's boundary, a last window that is shorter or ends exactly at the run's end."""
+    config = load_scenario(None, [f"trajectory.laps={laps}"]).config
+    period = config.control_period
+    from ur5_hd.trajectory import sample_count
+
+    n = sample_count(config.trajectory)
+    r = _fake(n, period, np.random.default_rng(laps))
+    acc = stream.Accumulator(mm.steady_state_start(config), mm.lap_duration(config))
+    for k0 in range(0, n, chunk):
+        acc.add({k: v[k0:k0 + chunk] for k, v in r.items()})
+    m, window, why = acc.metrics(config)
+    assert why is None
+    ref = mm.compute(r, config.robot, (window["start"], window["end"]),
+                     lap_s=mm.lap_duration(config))
+    assert ref["growth"]["check"] is not None and ref["growth"]["flagged"]
+    _close(ref, m)
