@@ -4,14 +4,18 @@ decimation keeps every n-th period, and the run folder readers read it."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
+from ur5_hd import checkpoint as cp
 from ur5_hd import metrics as mm
 from ur5_hd import stream
+from ur5_hd.cli import main
 from ur5_hd.config import load_scenario
 from ur5_hd.control.design import design
-from ur5_hd.pipeline import inputs
+from ur5_hd.pipeline import inputs, run_folder
 from ur5_hd.simulation import simulate
 
 
@@ -116,3 +120,61 @@ def test_growth_windows_accumulate_to_the_whole_arrays(laps, chunk):
                      lap_s=mm.lap_duration(config))
     assert ref["growth"]["check"] is not None and ref["growth"]["flagged"]
     _close(ref, m)
+
+
+def _h5_equal(a, b):
+    ra, rb = stream.read_results(a), stream.read_results(b)
+    assert set(ra) == set(rb)
+    for k in ra:
+        assert ra[k].shape == rb[k].shape and np.array_equal(ra[k], rb[k]), k
+
+
+def _metrics_equal(a, b):
+    """metrics.json equal but for the wall-clock figures (a resumed run's loop ran twice)."""
+    ma, mb = (json.loads((p / "metrics.json").read_text()) for p in (a, b))
+    for m in (ma, mb):
+        for k in ("loop_wall_s", "real_time_factor"):
+            m["timing"].pop(k)
+    assert ma == mb
+
+
+@pytest.mark.parametrize("accuracy", ["fast", "converged"])
+def test_interrupted_run_resumes_bit_for_bit(accuracy, tmp_path, monkeypatch):
+    """Interrupted (KeyboardInterrupt, as Ctrl-C raises it) right after its second
+    checkpoint: the folder is not there, its resumable stage says where it stopped, and
+    --resume gives results.h5 and metrics.json of the uninterrupted run."""
+    monkeypatch.setattr(stream, "CHUNK_PERIODS", 1000)
+    sets = ["trajectory.laps=4", "simulation.checkpoint_every=2",
+            f"simulation.accuracy={accuracy}"]
+    whole = run_folder(load_scenario(None, sets), tmp_path / "whole", quiet=True)
+    assert not cp.partial_dir(whole).parent.exists()
+    assert not (whole / cp.CHECKPOINT).exists() and not (whole / cp.MARKER).exists()
+
+    seen = []
+
+    def interrupt(k):
+        seen.append(k)
+        if len(seen) == 2:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(stream, "checkpoint_hook", interrupt)
+    out = tmp_path / "run"
+    assert main(["simulate", "--no-plots", "--quiet", "--out", str(out)]
+                + [x for s in sets for x in ("--set", s)]) == 130
+    assert not out.exists()
+    stage = cp.partial_dir(out)
+    assert "t = 4 s" in (stage / cp.MARKER).read_text()
+    monkeypatch.setattr(stream, "checkpoint_hook", None)
+    assert main(["simulate", "--no-plots", "--quiet", "--resume", str(out)]) == 0
+    assert not stage.parent.exists() and not (out / cp.MARKER).exists()
+    _h5_equal(whole / "results.h5", out / "results.h5")
+    _metrics_equal(whole, out)
+    assert (whole / "config.yaml").read_text() == (out / "config.yaml").read_text()
+
+
+def test_resume_without_an_interrupted_run_is_a_one_line_error(tmp_path, capsys):
+    assert main(["simulate", "--resume", str(tmp_path / "none")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no interrupted run" in err
+    assert main(["simulate", "--resume", str(tmp_path / "none"), "--set", "a=b"]) == 2
+    assert "--resume" in capsys.readouterr().err

@@ -71,6 +71,9 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_args(p)
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--video", action="store_true", help="also render DIR/video.mp4")
+    p.add_argument("--resume", type=Path, default=None, metavar="DIR",
+                   help="continue the interrupted run DIR from its last checkpoint (a run "
+                        "with simulation.checkpoint_every; its own config, no --config/--set)")
     p.set_defaults(handler="ur5_hd.commands.simulate:cli_simulate")
 
     p = sub.add_parser("analyze", help="analyses: frequency responses of every joint")

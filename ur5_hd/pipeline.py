@@ -33,6 +33,7 @@ from typing import NamedTuple
 import numpy as np
 import yaml
 
+from ur5_hd import checkpoint as cp
 from ur5_hd import engine
 from ur5_hd import metrics as metrics_mod
 from ur5_hd.config import Scenario, ScenarioConfig
@@ -161,12 +162,18 @@ def gear_experiments(config: ScenarioConfig, use_cache: bool = True,
 
 
 def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False,
-               use_cache: bool = True, quiet: bool = False, start=None, draw=None) -> Path:
+               use_cache: bool = True, quiet: bool = False, start=None, draw=None,
+               resume: bool = False) -> Path:
     """The whole pipeline into the run folder ``out``; returns its path. ``start``: see
     :func:`inputs`; ``draw(stage)``: adds the figures, video and report to a complete run
-    staged in ``stage`` (None: the data alone)."""
+    staged in ``stage`` (None: the data alone). A run with ``simulation.checkpoint_every``
+    is written into its resumable stage (:mod:`ur5_hd.checkpoint`); ``resume``: continue
+    the interrupted run of ``out`` from its last checkpoint (``sc`` is its config.yaml)."""
     config = sc.config
     out = Path(out) if out is not None else default_out(config)
+    resumable = resume or config.simulation.checkpoint_every is not None
+    if resume:
+        overwrite = cp.started(out)["overwrite"]
     check_output_dir(out, overwrite)  # before computing (parent, --overwrite, ur5-hd marker)
     check_length(config.trajectory)
     inp = inputs(config, use_cache, quiet, start)
@@ -176,8 +183,14 @@ def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False
                  transmission_maps=inp.transmission_maps, use_cache=use_cache)
     if not quiet:
         print(format_design(des, inp.J_identified))
-    with staged_output_dir(out, "run", overwrite) as stage:
-        loop = simulate_streamed(config, des, stage / "results.h5", quiet=quiet)
+    with (cp.resumable_output_dir(out, overwrite, resume) if resumable
+          else staged_output_dir(out, "run", overwrite)) as stage:
+        if resumable and not resume:
+            atomic_write_text(stage / "config.yaml", yaml.safe_dump(sc.resolved, sort_keys=False))
+            atomic_write_json(stage / cp.STARTED, {"overwrite": overwrite})
+        loop = simulate_streamed(config, des, stage / "results.h5", quiet=quiet,
+                                 stage=stage if resumable else None,
+                                 resume=cp.load(stage) if resume else None, out_name=out.name)
         m = run_metrics(config, des, inp, loop)
         partial = loop.failure is not None
         if partial:

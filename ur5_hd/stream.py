@@ -201,14 +201,20 @@ def _piece(ff, k0: int, k1: int):
 
 
 def simulate_streamed(config: ScenarioConfig, des, path: Path, *, quiet: bool = True,
-                      chunk: int = CHUNK_PERIODS) -> StreamResult:
+                      chunk: int | None = None, stage: Path | None = None,
+                      resume: dict | None = None, out_name: str = "") -> StreamResult:
     """Run the closed loop of a design piece by piece into the HDF5 file ``path``
-    (module docstring); the figures of :func:`ur5_hd.simulation.simulate`'s run."""
+    (module docstring); the figures of :func:`ur5_hd.simulation.simulate`'s run. With
+    ``simulation.checkpoint_every`` and a ``stage`` folder, checkpoints go there
+    (:mod:`ur5_hd.checkpoint`; ``out_name`` names the run in its PARTIAL marker);
+    ``resume``: continue from such a checkpoint."""
+    from ur5_hd import checkpoint as cp
     from ur5_hd import simulation as sim
-    from ur5_hd.control.digital import sensor_metrics, velocity_estimates
+    from ur5_hd.control.digital import sensor_metrics
     from ur5_hd.control.sensors import torque_limits
 
     robot, cc = config.robot, config.control
+    chunk = CHUNK_PERIODS if chunk is None else int(chunk)
     ff = des.feedforward
     arm, ctl = sim.loop_controller(config, des)
     sim.initial_state(arm, ff, config.simulation.initial_state)
@@ -217,14 +223,34 @@ def simulate_streamed(config: ScenarioConfig, des, path: Path, *, quiet: bool = 
     lead = sim.velocity_lead(robot.physics)
     tau_max = torque_limits(robot) if cc.torque_limits else None
     digital = getattr(ctl, "digital", False)
-    acc = Accumulator(mm.steady_state_start(config), mm.lap_duration(config))
-    writer = ResultsWriter(path, config.output.results_every)
-    sat = np.zeros(6, dtype=int) if tau_max is not None else None
-    wall, failure, done = 0.0, None, 0
+    every_s = config.simulation.checkpoint_every if stage is not None else None
+    period = config.control_period
+    if resume is None:
+        acc = Accumulator(mm.steady_state_start(config), mm.lap_duration(config))
+        writer = ResultsWriter(path, config.output.results_every)
+        sat = np.zeros(6, dtype=int) if tau_max is not None else None
+        wall, done, start = 0.0, 0, 0
+    else:
+        if resume["n_total"] != n_total or resume["chunk"] != chunk:
+            raise cp.ResumeError(f"the checkpoint is of a run of {resume['n_total']} periods in "
+                                 f"pieces of {resume['chunk']}, this one has {n_total} in "
+                                 f"pieces of {chunk}")
+        cp.restore_physics(arm.model, arm.data, resume["physics"])
+        if digital:
+            ctl.reset()
+        cp.restore_controller(ctl, resume["controller"])
+        acc, sat, wall = resume["accumulator"], resume["saturated"], resume["wall"]
+        done = start = resume["k"]
+        try:
+            writer = ResultsWriter(path, config.output.results_every, rows=resume["rows"])
+        except OSError as exc:
+            raise cp.ResumeError(f"cannot continue {path}: {exc}") from None
+    next_ckpt = None if every_s is None else (np.floor(start * period / every_s + 1e-9) + 1) * every_s
+    failure = None
     pos_des, rot_des = (np.asarray(a, float) for a in (des.trajectory.pos_des,
                                                         des.trajectory.rot_des))
     try:
-        for k0 in range(0, n_total, chunk):
+        for k0 in range(start, n_total, chunk):
             k1 = min(k0 + chunk, n_total)
             loop = sim.closed_loop(arm, ctl, des.nsub, config.simulation.divergence_error,
                                    bar, n=k1, lead=lead, k0=k0)
@@ -245,6 +271,15 @@ def simulate_streamed(config: ScenarioConfig, des, path: Path, *, quiet: bool = 
             if loop.failure is not None:
                 failure = loop.failure
                 break
+            if next_ckpt is not None and k1 < n_total and k1 * period >= next_ckpt - 1e-9:
+                cp.save(stage, {"k": k1, "t": k1 * period, "n_total": n_total, "chunk": chunk,
+                                "physics": cp.physics_state(arm.model, arm.data),
+                                "controller": cp.controller_state(ctl, k1),
+                                "accumulator": acc, "saturated": sat, "wall": wall,
+                                "rows": writer.rows}, out_name)
+                next_ckpt = (np.floor(k1 * period / every_s + 1e-9) + 1) * every_s
+                if checkpoint_hook is not None:
+                    checkpoint_hook(k1)
     finally:
         writer.close()
     if failure is None:
@@ -260,3 +295,7 @@ def simulate_streamed(config: ScenarioConfig, des, path: Path, *, quiet: bool = 
             results = read_results(path, ("t", "q_w", "q", "dq_w", "dq"))
             sensors = sensor_metrics(ctl, results, des.estimators, config.control_period)
     return StreamResult(done, wall, failure, sat, sensors, acc, writer.rows)
+
+
+#: called with the next period after every checkpoint (tests interrupt a run there)
+checkpoint_hook = None

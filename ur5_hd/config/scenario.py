@@ -377,13 +377,16 @@ class SimulationConfig:
     or ``fast`` (fast_timestep / fast_integrator / fast_solver), see
     :meth:`~ur5_hd.config.RobotConfig.at_accuracy`; the identification experiments
     (:func:`ur5_hd.identification.rig.at_converged_step`) and the coupled stability check
-    always use the converged step."""
+    always use the converged step. ``checkpoint_every`` [s of simulated time]: the run saves
+    its whole state that often and can be continued after an interrupt with
+    ``ur5-hd simulate --resume DIR`` (:mod:`ur5_hd.checkpoint`); null: no checkpoints."""
 
     spring: Literal["native", "callback"]
     initial_state: Literal["reference", "rest"]
     steady_state_after_laps: Annotated[NonNegative, Unit("1")]
     divergence_error: Annotated[Positive, Unit("rad")]
     accuracy: Literal["converged", "fast"] = "converged"
+    checkpoint_every: Annotated[Union[Positive, None], Unit("s")] = None
 
 
 @section
