@@ -178,3 +178,52 @@ def test_resume_without_an_interrupted_run_is_a_one_line_error(tmp_path, capsys)
     assert err.count("\n") == 1 and "no interrupted run" in err
     assert main(["simulate", "--resume", str(tmp_path / "none"), "--set", "a=b"]) == 2
     assert "--resume" in capsys.readouterr().err
+
+
+def test_digital_controller_streams_its_readings_and_estimates(tmp_path):
+    """Encoders, estimator and delay: the streamed rows (readings and speed estimates
+    included) and the sensors' figures are the in-memory run's."""
+    config = load_scenario(None, ["control.sensors=realistic", "control.delay_samples=1",
+                                  "trajectory.laps=0.5", "control.check_points=2"]).config
+    inp = inputs(config)
+    g = inp.gravity_used
+    des = design(config, inp.trajectory, inp.J, g.tau_g, tau_g_rates=g.rates,
+                 transmission_maps=inp.transmission_maps)
+    results, loop = simulate(config, des)
+    s = stream.simulate_streamed(config, des, tmp_path / "r.h5", chunk=333)
+    got = stream.read_results(tmp_path / "r.h5")
+    assert set(got) == set(results) and "dq_est" in got
+    for k, a in results.items():
+        np.testing.assert_array_equal(got[k], a, err_msg=k)
+    assert s.sensors == loop.sensors
+    assert np.array_equal(s.saturated, loop.saturated)
+
+
+def test_killed_run_resumes_bit_for_bit(tmp_path):
+    """SIGKILL (nothing runs on the way out) after a checkpoint, then --resume in a new
+    process: the run of an uninterrupted process."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    sets = ["--set", "trajectory.laps=3", "--set", "simulation.checkpoint_every=2",
+            "--set", "simulation.accuracy=fast"]
+    cmd = [sys.executable, "-m", "ur5_hd.cli", "simulate", "--no-plots", "--quiet"]
+    env = {**os.environ, "MUJOCO_GL": "disable"}
+    whole, out = tmp_path / "whole", tmp_path / "run"
+    assert subprocess.run(cmd + ["--out", str(whole)] + sets, env=env).returncode == 0
+    p = subprocess.Popen(cmd + ["--out", str(out)] + sets, env=env)
+    marker = cp.partial_dir(out) / cp.MARKER
+    t0 = time.monotonic()
+    while not marker.is_file() and p.poll() is None and time.monotonic() - t0 < 300:
+        time.sleep(0.05)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    if not marker.is_file():
+        pytest.skip("the run ended before its first checkpoint")
+    assert not out.exists()
+    assert subprocess.run(cmd + ["--resume", str(out)], env=env).returncode == 0
+    _h5_equal(whole / "results.h5", out / "results.h5")
+    _metrics_equal(whole, out)
