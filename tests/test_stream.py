@@ -38,7 +38,7 @@ def _close(a, b, path=""):
 @pytest.fixture(scope="module")
 def short(tmp_path_factory):
     """The default scenario's design, its in-memory run and the same run streamed in
-    pieces of an odd length (the loop resumed mid-lap, the first piece compiled)."""
+    pieces of an odd length (the loop resumed mid-lap)."""
     config = load_scenario().config
     inp = inputs(config)
     g = inp.gravity_used

@@ -6,10 +6,9 @@ the torques held (zero-order hold). :func:`simulate` runs a
 :class:`~ur5_hd.control.design.Design` from the reference's start state
 (:func:`initial_state`) and returns the results.npz arrays (:func:`results_from`); the loop
 stops at the first sign of divergence (:func:`closed_loop`) and keeps the finite samples
-before it. With the compiled callbacks (:mod:`ur5_hd.native`) the report's state feedback
-runs as MuJoCo's control callback in C, ten periods per ``mj_step`` call; with encoders,
-an estimator or delay the loop stays in Python. The run folder around it is
-:mod:`ur5_hd.pipeline`.
+before it. The controller runs once per control period and the physics is one plain
+``mujoco.mj_step(m, d, nsub)`` call per period (the gear's forces are the model's plugin);
+nothing is installed in MuJoCo. The run folder around it is :mod:`ur5_hd.pipeline`.
 """
 
 from __future__ import annotations
@@ -21,7 +20,6 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from ur5_hd import native
 from ur5_hd.arm import UNSTABLE_WARNINGS, Arm
 from ur5_hd.config import N_JOINTS, ScenarioConfig
 from ur5_hd.control import feedforward as ffm
@@ -101,22 +99,18 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
     digital = getattr(controller, "digital", False)   # encoders + estimator + delay
     if digital and k0 == 0:
         controller.reset()
-    offset, Kc = (None, None) if digital else (controller.offset, controller.Kc)
-    act = arm.actuator
-    ctrl_slice = (slice(int(act[0]), int(act[0]) + N_JOINTS)
-                  if np.array_equal(act, np.arange(act[0], act[0] + N_JOINTS)) else act)
+    ctrl_slice = _as_slice(arm.actuator)
     q_des = controller.ff.q_des
-    mq, sq = arm.motor_qpos, arm.spring_qpos
+    mq, sq = _as_slice(arm.motor_qpos), _as_slice(arm.spring_qpos)
     warn = [d.warning[w] for w in _BAD_WARNINGS]
     failure = None
     every = max(1, n // 200)
     # the per-period work is a few small array operations: written into preallocated rows
     # (no temporaries), with the arm's buffers bound once -- at a 200 us physics step
-    # (simulation.accuracy: fast) Python is a third of the period's cost
+    # (simulation.accuracy: fast) Python is a sizeable part of the period's cost
     qpos, qvel, qacc, ctrl = d.qpos, d.qvel, d.qacc, d.ctrl
-    Kz = np.empty(N_JOINTS)
     ahead = np.empty(m.nv)
-    mj_step, matmul, subtract = mujoco.mj_step, np.matmul, np.subtract
+    mj_step, torque = mujoco.mj_step, controller.torque
 
     def check(k, z, u):
         """None, or the failure of period k: a non-finite or huge command ``u``, a joint
@@ -127,100 +121,36 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
             return None
         return _failure(k, controller.ff.t[k], e, u, warn, divergence_error)
 
-    # the compiled callback reads the lead from its own second period on: with a lead it
-    # runs a loop from period 0 only
-    lib = None if digital or (k0 and lead) or m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4 \
-        else native.library()
-    if lib is not None:
-        return _closed_loop_native(arm, lib, controller, nsub, divergence_error, progress, n,
-                                   every, Z, U, ctrl_slice, lead, check, warn, k0)
     t0 = time.perf_counter()
-    with arm.stepping():
-        for k in range(k0, n):
-            z = Z[k - k0]
-            z[:nq] = qpos
-            z[nq:] = qvel
-            if lead and k:
-                z[nq:] += np.multiply(qacc, lead, out=ahead)
-            u = U[k - k0]
-            if digital:                     # encoders, estimator, delay, torque limits
-                u[:] = controller.torque(k, z)
-            else:
-                subtract(offset[k], matmul(Kc, z, out=Kz), out=u)
-            if k % 10 == 0:
-                failure = check(k, z, u)
-                if failure is not None:
-                    break
-            ctrl[ctrl_slice] = u
-            mj_step(m, d, nsub)             # arm.stepping() installed a callback spring
-            if progress is not None and k % every == 0:
-                progress.update(k)
+    for k in range(k0, n):
+        z = Z[k - k0]
+        z[:nq] = qpos
+        z[nq:] = qvel
+        if lead and k:
+            z[nq:] += np.multiply(qacc, lead, out=ahead)
+        u = torque(k, z, U[k - k0])
+        if k % 10 == 0:
+            failure = check(k, z, u)
+            if failure is not None:
+                break
+        ctrl[ctrl_slice] = u
+        mj_step(m, d, nsub)
+        if progress is not None and k % every == 0:
+            progress.update(k)
     wall = time.perf_counter() - t0
     done = n - k0 if failure is None else max(failure[3] - k0, 0)
     sat = controller.saturated.copy() if digital else None
     return LoopResult(Z[:done], U[:done], done, wall, failure and failure[:3], sat)
 
 
-def _closed_loop_native(arm: Arm, lib, controller: Controller, nsub: int,
-                        divergence_error: float, progress: Progress | None, n: int, every: int,
-                        Z: np.ndarray, U: np.ndarray, ctrl_slice, lead: float, check,
-                        warn, k0: int = 0) -> LoopResult:
-    """:func:`closed_loop` with the compiled control callback (:mod:`ur5_hd.native`): the
-    same feedback, evaluated in C at each period's first physics step, and the physics
-    advanced ten periods per ``mj_step`` call; between calls the loop's ``check`` looks at
-    the state exactly where the Python loop does (every tenth period, before it is
-    stepped). Not for RK4, whose four stages each call the controller."""
-    m, d = arm.model, arm.data
-    nq = m.nq
-    offset, Kc = controller.offset[k0:n], controller.Kc
-    n -= k0                 # below, k counts the periods from k0
-    act = np.arange(m.nu)[ctrl_slice] if isinstance(ctrl_slice, slice) else np.asarray(ctrl_slice)
-    failure = None
-    period = nsub * m.opt.timestep
-    z = np.empty(nq + m.nv)
-    if n == 0:
-        return LoopResult(Z[:0], U[:0], 0, 0.0, None, None)
-    with native.CALLBACK_LOCK:
-        previous = mujoco.get_mjcb_control()
-        keep = None
-        t0 = time.perf_counter()
-        try:
-            keep = lib.control_begin(m, d, offset, Kc, act, Z, U, d.time, period, lead)
-            mujoco.set_mjcb_control(lib.control)
-            with arm.stepping():
-                k = 0
-                while k < n:
-                    z[:nq] = d.qpos
-                    z[nq:] = d.qvel
-                    if lead and k:
-                        z[nq:] += lead * d.qacc
-                    u = offset[k] - Kc @ z
-                    failure = check(k0 + k, z, u)
-                    if failure is not None:
-                        Z[k], U[k] = z, u
-                        break
-                    chunk = min(10, n - k)
-                    mujoco.mj_step(m, d, nsub * chunk)
-                    if progress is not None and (k // every) != ((k + chunk) // every):
-                        progress.update(k0 + k + chunk)
-                    k += chunk
-        finally:
-            mujoco.set_mjcb_control(previous)
-            done_c = lib.control_periods() if keep is not None else 0
-            lib.control_end()
-            del keep
-    wall = time.perf_counter() - t0
-    if failure is None and done_c != n:
-        if any(w.number for w in warn):   # MuJoCo reset the data in the last periods
-            mq, sq, q_des = arm.motor_qpos, arm.spring_qpos, controller.ff.q_des
-            e = np.abs(d.qpos[mq] - d.qpos[sq] - q_des[k0 + (done_c - 1 if done_c else 0)])
-            failure = _failure(k0 + max(done_c, 10), controller.ff.t[k0 + max(done_c - 1, 0)],
-                               e, U[max(done_c - 1, 0)], warn, divergence_error)
-        else:
-            raise SimulationError(f"the compiled controller commanded {done_c} of {n} periods "
-                                  "(the physics time did not advance by the control period)")
-    done = n if failure is None else max(failure[3] - k0, 0)
-    return LoopResult(Z[:done], U[:done], done, wall, failure and failure[:3], None)
+def _as_slice(index: np.ndarray):
+    """``index`` as a slice when it is an evenly spaced increasing run (a view instead of a
+    gather in the per-period work), else itself."""
+    index = np.asarray(index)
+    step = int(index[1] - index[0]) if index.size > 1 else 1
+    if step > 0 and np.array_equal(index, index[0] + step * np.arange(index.size)):
+        return slice(int(index[0]), int(index[-1]) + 1, step)
+    return index
 
 
 def _failure(k, t, e, u, warn, limit):
@@ -329,7 +259,7 @@ def loop_controller(config: ScenarioConfig, des: Design):
     controller of a design: the precomputed state feedback for exact states without delay
     (the report), else the :class:`~ur5_hd.control.digital.DigitalController`."""
     robot, cc = config.robot, config.control
-    arm = Arm(drive_model(robot, cc.current_loop_bandwidth), robot, config.simulation.spring)
+    arm = Arm(drive_model(robot, cc.current_loop_bandwidth, config.simulation.spring), robot)
     tau_max = torque_limits(robot) if cc.torque_limits else None
     limit_torques(arm, tau_max)
     if des.estimators is None and des.delay == 0:
