@@ -19,7 +19,9 @@ copies of ``trajectory.npz``, ``inertia.npz``, ``inertia.csv``, ``gravity.npz``,
 ``--no-plots`` or ``output.figures: false`` the ``figures/`` and ``report.md`` (plus
 ``video.mp4`` with ``--video``, sized by ``output.video_*``) of ``draw``. Everything,
 figures and video included, is written inside :func:`ur5_hd.io.staged_output_dir` and
-renamed into place at the end: an interrupted run leaves no DIR (or the old one), never one that looks complete. A
+renamed into place at the end: an interrupted run leaves no DIR (or the old one), never one that looks complete
+(a run with ``simulation.checkpoint_every`` is staged in the fixed hidden folder of
+:func:`ur5_hd.checkpoint.partial_dir` instead, which an interrupt leaves for ``--resume``). A
 diverged run leaves DIR with ``metrics.json`` status ``diverged``, the finite samples before
 the divergence and a ``PARTIAL`` marker (no figures), and raises
 :class:`~ur5_hd.errors.SimulationError`.
