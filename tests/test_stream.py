@@ -15,6 +15,7 @@ from ur5_hd import stream
 from ur5_hd.cli import main
 from ur5_hd.config import load_scenario
 from ur5_hd.control.design import design
+from ur5_hd.errors import OutputExistsError
 from ur5_hd.pipeline import inputs, run_folder
 from ur5_hd.simulation import simulate
 
@@ -165,6 +166,9 @@ def test_interrupted_run_resumes_bit_for_bit(accuracy, tmp_path, monkeypatch):
     stage = cp.partial_dir(out)
     assert "t = 4 s" in (stage / cp.MARKER).read_text()
     monkeypatch.setattr(stream, "checkpoint_hook", None)
+    # starting it again would lose the interrupted run: only with --overwrite
+    with pytest.raises(OutputExistsError, match="--resume"):
+        run_folder(load_scenario(None, sets), out, quiet=True)
     assert main(["simulate", "--no-plots", "--quiet", "--resume", str(out)]) == 0
     assert not stage.parent.exists() and not (out / cp.MARKER).exists()
     _h5_equal(whole / "results.h5", out / "results.h5")

@@ -116,6 +116,14 @@ def started(out: Path) -> dict:
                           "simulation.checkpoint_every can be resumed)") from None
 
 
+def check_new(out: Path, overwrite: bool) -> None:
+    """Refuse to start a run of ``out`` over an interrupted one unless ``overwrite``."""
+    stage = partial_dir(out)
+    if stage.exists() and not overwrite:
+        raise OutputExistsError(f"an interrupted run of '{out}' is in '{stage.parent}': "
+                                "continue it with --resume, or pass --overwrite to start again")
+
+
 @contextmanager
 def resumable_output_dir(out: Path, overwrite: bool, resume: bool = False):
     """Yield the resumable stage of ``out`` (:func:`partial_dir`, module docstring): a new
@@ -126,11 +134,8 @@ def resumable_output_dir(out: Path, overwrite: bool, resume: bool = False):
     if resume:
         started(out)
     else:
+        check_new(out, overwrite)
         if stage.exists():
-            if not overwrite:
-                raise OutputExistsError(f"an interrupted run of '{out}' is in '{stage.parent}': "
-                                        "continue it with --resume, or pass --overwrite to "
-                                        "start again")
             shutil.rmtree(stage.parent)
         ensure_parent(out)
         stage.mkdir(parents=True)

@@ -177,6 +177,8 @@ def run_folder(sc: Scenario, out: Path | None = None, *, overwrite: bool = False
     if resume:
         overwrite = cp.started(out)["overwrite"]
     check_output_dir(out, overwrite)  # before computing (parent, --overwrite, ur5-hd marker)
+    if resumable and not resume:
+        cp.check_new(out, overwrite)
     check_length(config.trajectory)
     inp = inputs(config, use_cache, quiet, start)
     g = inp.gravity_used
