@@ -16,7 +16,6 @@ any computing, so that a bad ``--out`` fails at once.
 from __future__ import annotations
 
 import errno
-import io
 import json
 import os
 import shutil
@@ -32,13 +31,19 @@ from ur5_hd.errors import OutputExistsError
 
 def atomic_write_bytes(path: Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` through a temporary file and an atomic rename."""
+    return atomic_write_with(path, lambda fh: fh.write(data))
+
+
+def atomic_write_with(path: Path, write) -> Path:
+    """``write(fh)`` into a temporary file (binary), then rename it to ``path`` atomically
+    (the content never exists whole in memory)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; outputs get the usual mode
         with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+            write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -64,9 +69,7 @@ def atomic_write_json(path: Path, obj) -> Path:
 
 def atomic_savez(path: Path, **arrays) -> Path:
     """np.savez (uncompressed, deterministic) written atomically."""
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    return atomic_write_bytes(path, buf.getvalue())
+    return atomic_write_with(path, lambda fh: np.savez(fh, **arrays))
 
 
 #: Marker file written in every folder ur5-hd creates (run, ik, identify); ``--overwrite``
