@@ -80,8 +80,11 @@ def velocity_lead(physics) -> float:
 
 def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: float,
                 progress: Progress | None = None, n: int | None = None,
-                lead: float = 0.0) -> LoopResult:
-    """Run the controller on ``arm`` for ``n`` periods (default: the whole reference).
+                lead: float = 0.0, k0: int = 0) -> LoopResult:
+    """Run the controller on ``arm`` for periods ``k0 .. n - 1`` (default: the whole
+    reference); rows i of the result are period ``k0 + i``. ``k0 > 0`` continues a loop
+    from the arm's and the controller's state (one piece of a run,
+    :mod:`ur5_hd.stream`): the controller is reset only at ``k0 = 0``.
 
     Each period k: read z = [qpos, qvel + lead qacc] (the encoders; ``lead`` [s] of
     :func:`velocity_lead`, from the second period on: the first reads the initial state
@@ -91,10 +94,10 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
     m, d = arm.model, arm.data
     nq = m.nq
     n = len(controller.ff.t) if n is None else n
-    Z = np.empty((n, nq + m.nv))
-    U = np.empty((n, N_JOINTS))
+    Z = np.empty((n - k0, nq + m.nv))
+    U = np.empty((n - k0, N_JOINTS))
     digital = getattr(controller, "digital", False)   # encoders + estimator + delay
-    if digital:
+    if digital and k0 == 0:
         controller.reset()
     ctrl_slice = _as_slice(arm.actuator)
     q_des = controller.ff.q_des
@@ -119,13 +122,13 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
         return _failure(k, controller.ff.t[k], e, u, warn, divergence_error)
 
     t0 = time.perf_counter()
-    for k in range(n):
-        z = Z[k]
+    for k in range(k0, n):
+        z = Z[k - k0]
         z[:nq] = qpos
         z[nq:] = qvel
         if lead and k:
             z[nq:] += np.multiply(qacc, lead, out=ahead)
-        u = torque(k, z, U[k])
+        u = torque(k, z, U[k - k0])
         if k % 10 == 0:
             failure = check(k, z, u)
             if failure is not None:
@@ -135,7 +138,7 @@ def closed_loop(arm: Arm, controller: Controller, nsub: int, divergence_error: f
         if progress is not None and k % every == 0:
             progress.update(k)
     wall = time.perf_counter() - t0
-    done = n if failure is None else failure[3]
+    done = n - k0 if failure is None else max(failure[3] - k0, 0)
     sat = controller.saturated.copy() if digital else None
     return LoopResult(Z[:done], U[:done], done, wall, failure and failure[:3], sat)
 

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Annotated, Literal, Union
 
 import numpy as np
+from pydantic import Field
 
 from ur5_hd.config.overrides import apply_overrides, error_source
 from ur5_hd.config.quantities import (NonNegative, NonNegativeVec4, Positive, PositiveVec6, Unit,
@@ -377,13 +378,16 @@ class SimulationConfig:
     or ``fast`` (fast_timestep / fast_integrator / fast_solver), see
     :meth:`~ur5_hd.config.RobotConfig.at_accuracy`; the identification experiments
     (:func:`ur5_hd.identification.rig.at_converged_step`) and the coupled stability check
-    always use the converged step."""
+    always use the converged step. ``checkpoint_every`` [s of simulated time]: the run saves
+    its whole state that often and can be continued after an interrupt with
+    ``ur5-hd simulate --resume DIR`` (:mod:`ur5_hd.checkpoint`); null: no checkpoints."""
 
     spring: Literal["native", "callback"]
     initial_state: Literal["reference", "rest"]
     steady_state_after_laps: Annotated[NonNegative, Unit("1")]
     divergence_error: Annotated[Positive, Unit("rad")]
     accuracy: Literal["converged", "fast"] = "converged"
+    checkpoint_every: Annotated[Union[Positive, None], Unit("s")] = None
 
 
 @section
@@ -397,7 +401,9 @@ class OutputConfig:
     matplotlib figure size in inches. The video plays at ``video_speed`` times real time
     (1 = real time: frame k shows the run at t = t0 + k video_speed / video_fps [s]).
     ``trace_sample`` is the time step [s] of the polylines drawn in the video (the desired
-    path and the flange's actual trace)."""
+    path and the flange's actual trace). ``results_every``: results.h5 stores every n-th
+    control period (1: all; the controller and the metrics see every period), for long
+    runs."""
 
     figures: bool = True
     figure_size_px: tuple[int, int] = (1500, 1000)
@@ -410,6 +416,7 @@ class OutputConfig:
     video_preset: Literal["ultrafast", "superfast", "veryfast", "faster", "fast", "medium",
                           "slow"] = "veryfast"
     trace_sample: Annotated[Positive, Unit("s")] = 0.01
+    results_every: Annotated[int, Field(ge=1)] = 1
 
     def __post_init__(self):
         for name in ("figure_size_px", "video_size_px"):
