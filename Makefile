@@ -13,10 +13,14 @@ UV_COMPILE := pip compile pyproject.toml .venv-lock/build.in --extra test --extr
 	--universal --python-version 3.10 --custom-compile-command "make lock" \
 	--quiet --output-file $(LOCK)
 
+# uv installs the lock, fast (a plain requirements file: `pip install -r` takes it too)
+UV_VERSION := 0.13.15
+
 $(VENV)/.installed: pyproject.toml $(LOCK)
 	python3 -m venv --clear $(VENV)
-	$(PY) -m pip install --quiet --no-deps -r $(LOCK)
-	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	$(PY) -m pip install --quiet uv==$(UV_VERSION)
+	$(VENV)/bin/uv pip install --python $(PY) --quiet --no-deps -r $(LOCK)
+	$(VENV)/bin/uv pip install --python $(PY) --quiet --no-deps --no-build-isolation -e .
 	$(PY) -m pip check
 	touch $@
 
@@ -41,7 +45,7 @@ upgrade:
 
 _compile:
 	python3 -m venv .venv-lock
-	.venv-lock/bin/python -m pip install --quiet 'uv>=0.5'
+	.venv-lock/bin/python -m pip install --quiet uv==$(UV_VERSION)
 	python3 -c "import tomllib; print('\\n'.join(tomllib.load(open('pyproject.toml', 'rb'))['build-system']['requires']))" > .venv-lock/build.in
 	.venv-lock/bin/uv $(UV_COMPILE) $(UV_FLAGS)
 	rm -rf .venv-lock
