@@ -240,9 +240,9 @@ def simulate(config: ScenarioConfig, des: Design, *, quiet: bool = True):
         sys.stderr.write("\n")
     # ---- torque limits, sensors: applied torques, saturation, readings and estimates ----
     tau_max = torque_limits(robot) if cc.torque_limits else None
-    if tau_max is not None and loop.saturated is None:     # MuJoCo clamped the commands
-        loop = loop._replace(saturated=(np.abs(loop.tau_w) > tau_max).sum(axis=0),
-                             tau_w=np.clip(loop.tau_w, -tau_max, tau_max))
+    if tau_max is not None and loop.saturated is None:
+        applied, at_limit = applied_torques(loop.tau_w, tau_max)
+        loop = loop._replace(saturated=at_limit, tau_w=applied)
     results = results_from(arm, loop, des.feedforward, des.trajectory)
     if getattr(ctl, "digital", False):
         est = velocity_estimates(ctl, loop.n)
@@ -252,6 +252,13 @@ def simulate(config: ScenarioConfig, des: Design, *, quiet: bool = True):
         loop = loop._replace(sensors=sensor_metrics(ctl, results, des.estimators,
                                                     config.control_period))
     return results, loop
+
+
+def applied_torques(tau_w: np.ndarray, tau_max: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The motor torques applied for the commands ``tau_w`` (n, 6) [Nm, motor side] under the
+    limits ``tau_max`` (6,) (MuJoCo clamps the command to its control range), and per joint
+    the number of periods whose command exceeded its limit."""
+    return np.clip(tau_w, -tau_max, tau_max), (np.abs(tau_w) > tau_max).sum(axis=0)
 
 
 def loop_controller(config: ScenarioConfig, des: Design):

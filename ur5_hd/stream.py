@@ -255,9 +255,10 @@ def simulate_streamed(config: ScenarioConfig, des, path: Path, *, quiet: bool = 
             loop = sim.closed_loop(arm, ctl, des.nsub, config.simulation.divergence_error,
                                    bar, n=k1, lead=lead, k0=k0)
             wall += loop.wall
-            if tau_max is not None and not digital:     # MuJoCo clamped the commands
-                sat += (np.abs(loop.tau_w) > tau_max).sum(axis=0)
-                loop = loop._replace(tau_w=np.clip(loop.tau_w, -tau_max, tau_max))
+            if tau_max is not None and not digital:
+                applied, at_limit = sim.applied_torques(loop.tau_w, tau_max)
+                sat += at_limit
+                loop = loop._replace(tau_w=applied)
             rows = sim.results_from(arm, loop, _piece(ff, k0, k0 + loop.n),
                                     _Window(pos_des[k0:k0 + loop.n], rot_des[k0:k0 + loop.n]))
             if digital:
